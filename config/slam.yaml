@@ -1,0 +1,53 @@
+# Parameters of the monocular ORB SLAM (src/rescue_vslam/slam). Every key is checked; an
+# unknown key or a bad value is an input error. Generic values for KITTI-like driving and
+# hand-held indoor sequences: nothing here is tuned to one sequence.
+
+# --- features (ORB over a scale pyramid, spread over the image by a grid) ---
+orb_features: 2000          # keypoints kept per frame
+orb_scale_factor: 1.2       # pyramid scale step
+orb_levels: 8               # pyramid levels
+orb_fast_threshold: 12      # FAST threshold (low: the grid then keeps the best per cell)
+grid_cell_px: 32            # cell size of the keypoint distribution grid
+
+# --- initialisation (two views, homography vs essential matrix) ---
+init_min_matches: 100       # matches needed to try
+init_min_points: 60         # triangulated points needed to accept
+init_min_parallax_deg: 1.0  # median parallax of the triangulated points
+init_homography_ratio: 0.45 # R_H = S_H / (S_H + S_F) above this picks the homography
+init_max_reference_age: 20  # frames before the reference frame is replaced
+metric_depth_prior: null    # metres of median scene depth (null: map scaled to median depth 1)
+
+# --- matching and tracking ---
+match_max_hamming: 80       # descriptor distance accepted when searching by projection
+match_ratio: 0.8            # best/second-best ratio (initialisation, relocalisation, loops)
+search_radius_motion: 15.0  # px, search window around points predicted by the motion model
+search_radius_local: 4.0    # px, search window for the local map after the first pose fix
+min_tracked_points: 30      # fewer inliers than this: the frame is lost
+reloc_min_inliers: 30       # PnP RANSAC inliers to accept a relocalisation
+
+# --- keyframes ---
+kf_max_translation: 0.08    # translation since last keyframe, in units of median scene depth
+kf_max_rotation_deg: 5.0    # rotation since last keyframe
+kf_min_tracked_ratio: 0.8   # tracked points / points of the reference keyframe
+kf_max_frames: 10           # at most this many frames between keyframes
+
+# --- local mapping and bundle adjustment ---
+covisible_keyframes: 8      # keyframes whose points form the local map
+triangulation_neighbours: 4 # covisible keyframes to triangulate new points with
+min_triangulation_parallax_deg: 0.8
+ba_window: 5                # keyframes optimised by local BA
+ba_fixed: 2                 # older covisible keyframes held fixed in local BA
+ba_iterations: 10           # Levenberg-Marquardt iterations (GTSAM)
+ba_huber_px: 2.45           # Huber threshold on reprojection error (sqrt(chi2(2, 0.95)))
+redundant_kf_ratio: 0.9     # a keyframe whose points are seen this often elsewhere is culled
+
+# --- loop closure (bag of words + Sim(3) + pose graph) ---
+loop_closure: true
+vocabulary: null            # .npz of binary words; null: the vocabulary shipped in the package
+loop_min_keyframe_gap: 10   # candidates must be at least this many keyframes older
+loop_min_score: 0.02        # BoW similarity a candidate needs (L1 score, 0..1)
+loop_consistency: 2         # consecutive keyframes that must agree on a loop
+loop_min_inliers: 30        # Sim(3) RANSAC inliers to accept a loop
+
+# --- execution ---
+threaded: true              # local mapping + loop closing in a thread, BA in a worker process

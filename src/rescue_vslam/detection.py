@@ -1,0 +1,120 @@
+"""Person detection: a thin wrapper over ``ultralytics.YOLO``, one frame at a time.
+
+Any format Ultralytics loads works (``.pt``, an OpenVINO export folder, ``.onnx``, a TensorRT
+``.engine``). A model path that does not exist is an input error *before* Ultralytics is asked,
+so nothing ever tries to download weights.
+"""
+
+import os
+from typing import Dict, List, NamedTuple, Optional, Sequence
+
+import numpy as np
+
+from .config import PACKAGE_ROOT
+from .errors import InputError
+
+MODEL_ENV = "RESCUE_VSLAM_MODEL"
+DEFAULT_MODEL_CANDIDATES = (
+    os.path.join(PACKAGE_ROOT, ".models", "yolo11n_int8_openvino_model"),
+    os.path.join(PACKAGE_ROOT, ".models", "yolo11n.pt"),
+    os.path.join(os.path.dirname(PACKAGE_ROOT), "shared", "models", "yolo11n_int8_openvino_model"),
+)
+
+
+class Detection(NamedTuple):
+    class_id: int
+    label: str
+    confidence: float
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+    cx: float
+    cy: float
+
+
+def make_detection(class_id: int, label: str, confidence: float,
+                   x1: float, y1: float, x2: float, y2: float) -> Detection:
+    """A Detection with its box centroid filled in."""
+    return Detection(int(class_id), str(label), float(confidence), float(x1), float(y1),
+                     float(x2), float(y2), (x1 + x2) / 2.0, (y1 + y2) / 2.0)
+
+
+def detections_from_arrays(xyxy: np.ndarray, confidences: np.ndarray, class_ids: np.ndarray,
+                           names: Dict[int, str], min_conf: float,
+                           classes: Optional[Sequence[int]]) -> List[Detection]:
+    """Detections from box arrays, kept when confidence >= min_conf and the class is wanted,
+    in descending confidence."""
+    keep = []
+    wanted = None if classes is None else set(int(c) for c in classes)
+    for box, conf, cls in zip(np.asarray(xyxy, dtype=float), np.asarray(confidences, dtype=float),
+                              np.asarray(class_ids)):
+        cls = int(cls)
+        if conf < min_conf or (wanted is not None and cls not in wanted):
+            continue
+        keep.append(make_detection(cls, names.get(cls, str(cls)), conf, *box[:4]))
+    keep.sort(key=lambda d: -d.confidence)
+    return keep
+
+
+def default_model_path() -> str:
+    """$RESCUE_VSLAM_MODEL, else the model ./rescue setup placed in .models/, else ../shared's."""
+    env = os.environ.get(MODEL_ENV)
+    if env:
+        return env
+    for candidate in DEFAULT_MODEL_CANDIDATES:
+        if os.path.exists(candidate):
+            return candidate
+    raise InputError("no YOLO model found: put yolo11n.pt or an export folder in %s, "
+                     "or pass --model PATH (or model_path in --config)"
+                     % os.path.join(PACKAGE_ROOT, ".models"))
+
+
+def check_model_path(path: str) -> str:
+    """The path, if it looks like something Ultralytics can load; else an InputError."""
+    if not os.path.exists(path):
+        raise InputError("model not found: %s" % path)
+    if os.path.isdir(path):
+        if not any(name.endswith((".xml", ".onnx", ".engine", ".pt", ".tflite", ".param"))
+                   for name in os.listdir(path)):
+            raise InputError("model folder holds no model file: %s" % path)
+    elif os.path.getsize(path) == 0:
+        raise InputError("model file is empty: %s" % path)
+    elif not os.access(path, os.R_OK):
+        raise InputError("model file unreadable: %s" % path)
+    return path
+
+
+class Detector:
+    """YOLO detector keeping ``classes`` (COCO ids; person = 0) at ``min_conf`` or above."""
+
+    def __init__(self, model_path: Optional[str] = None, min_conf: float = 0.25,
+                 classes: Optional[Sequence[int]] = (0,), imgsz: Optional[int] = None):
+        self.model_path = check_model_path(model_path or default_model_path())
+        self.min_conf = float(min_conf)
+        self.classes = None if classes is None else [int(c) for c in classes]
+        self.imgsz = imgsz
+        try:
+            from ultralytics import YOLO
+            self.model = YOLO(self.model_path, task="detect")
+        except Exception as exc:  # Ultralytics raises many types for a bad file
+            raise InputError("model unreadable: %s (%s)" % (self.model_path,
+                                                            str(exc).splitlines()[0] if str(exc) else type(exc).__name__))
+
+    def predict_kwargs(self) -> dict:
+        kwargs = dict(conf=self.min_conf, classes=self.classes, batch=1, verbose=False)
+        if self.imgsz:
+            kwargs["imgsz"] = self.imgsz
+        return kwargs
+
+    def detect(self, frame_bgr: np.ndarray) -> List[Detection]:
+        """Detections in one BGR frame, most confident first."""
+        # (``self.model.names`` is not read before the first predict: for exported models that
+        # would set the backend up with Ultralytics' default batch of 16.)
+        result = self.model.predict(frame_bgr, **self.predict_kwargs())[0]
+        boxes = result.boxes
+        if boxes is None or len(boxes) == 0:
+            return []
+        return detections_from_arrays(boxes.xyxy.cpu().numpy(), boxes.conf.cpu().numpy(),
+                                      boxes.cls.cpu().numpy(), result.names, self.min_conf,
+                                      self.classes)

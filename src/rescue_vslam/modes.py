@@ -1,0 +1,150 @@
+"""Image mode and video mode: loops around the pipeline that write DESIGN §4's files."""
+
+import os
+import sys
+from collections import Counter
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+from .config import Config
+from .drawing import draw_navigation_overlay, draw_sector_overlay, side_by_side
+from .media import VideoSource, read_image, read_mask
+from .outputs import (AnnotatedVideo, RecommendationCsv, ensure_dir, reference_folder,
+                      reference_indices, write_frame_artefacts, write_recommendations_csv,
+                      write_reference_frame)
+from .pipeline import FrameResult, Pipeline
+from .sectors import cell_label
+
+
+def warn(message: str) -> None:
+    print("warning: %s" % message, file=sys.stderr)
+
+
+def sector_counts(results: List[FrameResult], config: Config) -> Dict[str, int]:
+    counts = Counter()
+    for result in results:
+        counts.update(result.sectors)
+    return {cell_label(r, c): counts.get(cell_label(r, c), 0)
+            for r in range(config.grid_rows) for c in range(config.grid_cols)}
+
+
+def sector_table(counts: Dict[str, float], config: Config, fmt: str = "%d") -> str:
+    """The per-sector numbers laid out like the grid (A row on top)."""
+    lines = []
+    for r in range(config.grid_rows):
+        cells = [cell_label(r, c) for c in range(config.grid_cols)]
+        lines.append("  " + "  ".join("%s: %6s" % (name, fmt % counts[name]) for name in cells))
+    return "\n".join(lines)
+
+
+def describe_target(result: FrameResult) -> str:
+    if result.target is None:
+        return "no person detected"
+    index = result.target
+    det = result.detections[index]
+    length = result.path_lengths[index]
+    path = "unreachable" if length is None else "path %.2f cells" % length
+    return ("target: sector %s, centroid (%.0f, %.0f), confidence %.2f, score %.3f, %s"
+            % (result.sectors[index], det.cx, det.cy, det.confidence, result.scores[index], path))
+
+
+def load_mask(mask_path: Optional[str], width: int, height: int, resize: bool) -> Optional[np.ndarray]:
+    return None if mask_path is None else read_mask(mask_path, width, height, resize)
+
+
+def run_image(image_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
+              resize_mask: bool = False, detector=None) -> FrameResult:
+    frame = read_image(image_path)
+    height, width = frame.shape[:2]
+    mask = load_mask(mask_path, width, height, resize_mask)
+    pipeline = Pipeline(config, detector, mask)
+    ensure_dir(out_dir)
+    result = pipeline.process(frame, with_cost_field=True)
+    write_frame_artefacts(out_dir, frame, result, config.grid_rows, config.grid_cols)
+    write_recommendations_csv(os.path.join(out_dir, "recommendations.csv"), [(0, result)])
+    print("%s: %d person(s), per sector:" % (image_path, len(result.detections)))
+    print(sector_table(sector_counts([result], config), config))
+    print(describe_target(result))
+    print("wrote %s" % out_dir)
+    return result
+
+
+def annotate(frame: np.ndarray, result: FrameResult, config: Config) -> np.ndarray:
+    return side_by_side(draw_sector_overlay(frame, result, config.grid_rows, config.grid_cols),
+                        draw_navigation_overlay(frame, result))
+
+
+def _progress(total: int, disable: bool):
+    from tqdm import tqdm
+    return tqdm(total=total or None, unit="frame", desc="video", disable=disable,
+                dynamic_ncols=True)
+
+
+def regenerate_references(video_path: str, out_dir: str, wanted: List[int], done: List[int],
+                          pipeline: Pipeline, config: Config) -> None:
+    """After a truncated video: make the reference folders match the processed count."""
+    import shutil
+    for index in done:
+        if index not in wanted:
+            shutil.rmtree(reference_folder(out_dir, index), ignore_errors=True)
+    missing = sorted(set(wanted) - set(done))
+    if not missing:
+        return
+    for index, frame in enumerate(VideoSource(video_path, max_frames=missing[-1] + 1)):
+        if index in missing:
+            result = pipeline.process(frame, with_cost_field=True)
+            write_reference_frame(out_dir, index, frame, result, config.grid_rows, config.grid_cols)
+
+
+def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
+              resize_mask: bool = False, max_frames: Optional[int] = None, detector=None,
+              progress: Optional[bool] = None,
+              on_frame: Optional[Callable[[int, FrameResult], None]] = None) -> int:
+    """Process a video; returns the number of frames processed."""
+    source = VideoSource(video_path, max_frames)
+    mask = load_mask(mask_path, source.width, source.height, resize_mask)
+    pipeline = Pipeline(config, detector, mask)
+    ensure_dir(out_dir)
+    expected = source.expected_count
+    planned = set(reference_indices(expected))
+    done_refs = []
+    totals = Counter()
+    targets = Counter()
+    video = AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), source.fps)
+    csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
+    bar = _progress(expected, disable=not (sys.stderr.isatty() if progress is None else progress))
+    processed = 0
+    try:
+        for index, frame in enumerate(source):
+            want_ref = index in planned
+            result = pipeline.process(frame, with_cost_field=want_ref)
+            csv_out.write_frame(index, result)
+            video.write(annotate(frame, result, config))
+            if want_ref:
+                write_reference_frame(out_dir, index, frame, result, config.grid_rows, config.grid_cols)
+                done_refs.append(index)
+            totals.update(result.sectors)
+            if result.target is not None:
+                targets[result.sectors[result.target]] += 1
+            processed = index + 1
+            bar.update(1)
+            if on_frame is not None:
+                on_frame(index, result)
+    finally:
+        bar.close()
+        csv_out.close()
+        video.close()
+    if expected and processed < expected:
+        warn("%s ended after %d of %d frames (truncated?); outputs cover the %d frames read"
+             % (video_path, processed, expected, processed))
+    wanted = reference_indices(processed)
+    if sorted(done_refs) != wanted:
+        regenerate_references(video_path, out_dir, wanted, done_refs, pipeline, config)
+    print("%s: %d frame(s); mean persons per frame by sector:" % (video_path, processed))
+    names = [cell_label(r, c) for r in range(config.grid_rows) for c in range(config.grid_cols)]
+    print(sector_table({n: totals.get(n, 0) / max(processed, 1) for n in names}, config, "%.2f"))
+    print("frames with the target in each sector:")
+    print(sector_table({n: targets.get(n, 0) for n in names}, config))
+    print("wrote %s" % out_dir)
+    return processed

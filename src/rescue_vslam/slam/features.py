@@ -1,0 +1,122 @@
+"""ORB features over a scale pyramid, spread over the image by a grid (one best keypoint per
+cell and level first, then the second best …, as ORB-SLAM's distribution aims for), and
+vectorised Hamming distances."""
+
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from .camera import PinholeCamera
+
+_POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.uint8)
+
+
+def hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Hamming distance between two (N, 32) uint8 descriptor arrays."""
+    return _POPCOUNT[np.bitwise_xor(a, b)].sum(axis=1, dtype=np.int32)
+
+
+def hamming_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) Hamming distances, computed by OpenCV."""
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros((len(a), len(b)), dtype=np.int32)
+    return cv2.batchDistance(a, b, cv2.CV_32S, normType=cv2.NORM_HAMMING)[0]
+
+
+class Frame:
+    """One image's features: ideal pixel coords ``uv`` (N, 2), ``octave`` (N,), ``desc`` (N, 32)."""
+
+    def __init__(self, index: int, timestamp: float, uv: np.ndarray, octave: np.ndarray,
+                 desc: np.ndarray, scale_factor: float, size: tuple) -> None:
+        self.index = index
+        self.timestamp = timestamp
+        self.uv = uv
+        self.octave = octave
+        self.desc = desc
+        self.scale_factor = scale_factor
+        self.size = size
+        self.T_cw = None  # type: Optional[np.ndarray]
+        self.point_ids = np.full(len(uv), -1, dtype=np.int64)
+        self._tree = None
+
+    def __len__(self) -> int:
+        return len(self.uv)
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return self.scale_factor ** self.octave
+
+    def tree(self):
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+            self._tree = cKDTree(self.uv)
+        return self._tree
+
+
+class OrbExtractor:
+    def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
+                 fast_threshold: int = 12, cell_px: int = 32, oversample: float = 2.5) -> None:
+        self.n_features = n_features
+        self.scale_factor = scale_factor
+        self.cell_px = cell_px
+        self.orb = cv2.ORB_create(nfeatures=int(n_features * oversample), scaleFactor=scale_factor,
+                                  nlevels=n_levels, edgeThreshold=19, patchSize=31,
+                                  fastThreshold=fast_threshold)
+
+    def distribute(self, keypoints, shape) -> list:
+        """The best keypoints, spread over a grid per pyramid level (round robin over cells)."""
+        n = len(keypoints)
+        if n <= self.n_features:
+            return list(keypoints)
+        xy = np.array([k.pt for k in keypoints], dtype=np.float32)
+        resp = np.array([k.response for k in keypoints], dtype=np.float32)
+        octv = np.array([k.octave for k in keypoints], dtype=np.int64)
+        h, w = shape[:2]
+        cell = (self.cell_px * self.scale_factor ** octv)
+        cols = np.ceil(w / cell).astype(np.int64)
+        cid = (octv * 1000000 + (xy[:, 1] // cell).astype(np.int64) * (cols + 1)
+               + (xy[:, 0] // cell).astype(np.int64))
+        order = np.lexsort((-resp, cid))
+        cs = cid[order]
+        starts = np.r_[0, np.flatnonzero(np.diff(cs)) + 1]
+        first = np.repeat(starts, np.diff(np.r_[starts, n]))
+        rank = np.empty(n, dtype=np.int64)
+        rank[order] = np.arange(n) - first
+        keep = np.lexsort((-resp, rank))[: self.n_features]
+        keep.sort()
+        return [keypoints[i] for i in keep]
+
+    def extract(self, image: np.ndarray, camera: PinholeCamera, index: int = 0,
+                timestamp: float = 0.0) -> Frame:
+        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        kps = self.orb.detect(gray, None)
+        kps = self.distribute(kps, gray.shape)
+        kps, desc = self.orb.compute(gray, kps)
+        size = (gray.shape[1], gray.shape[0])
+        if desc is None or len(kps) == 0:
+            return Frame(index, timestamp, np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                         np.zeros((0, 32), dtype=np.uint8), self.scale_factor, size)
+        raw = np.array([k.pt for k in kps], dtype=np.float64)
+        octave = np.array([k.octave for k in kps], dtype=np.int64)
+        uv = camera.undistort(raw)
+        return Frame(index, timestamp, uv, octave, desc, self.scale_factor, size)
+
+
+def match_knn_ratio(desc1: np.ndarray, desc2: np.ndarray, ratio: float, max_dist: int,
+                    mutual: bool = True) -> np.ndarray:
+    """(M, 2) index pairs (i1, i2) passing the ratio test (and mutual best when asked)."""
+    if len(desc1) < 2 or len(desc2) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+    knn = bf.knnMatch(desc1, desc2, k=2)
+    pairs = [(m[0].queryIdx, m[0].trainIdx) for m in knn
+             if len(m) == 2 and m[0].distance <= max_dist and m[0].distance < ratio * m[1].distance]
+    if not pairs:
+        return np.zeros((0, 2), dtype=np.int64)
+    pairs = np.array(pairs, dtype=np.int64)
+    if mutual:
+        back = bf.match(desc2[pairs[:, 1]], desc1)
+        back_idx = np.array([m.trainIdx for m in back], dtype=np.int64)
+        pairs = pairs[back_idx == pairs[:, 0]]
+    return pairs

@@ -1,0 +1,137 @@
+"""Rigid and similarity transforms, SO(3) exp/log, triangulation, Umeyama alignment."""
+
+from typing import Tuple
+
+import numpy as np
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def so3_exp(w: np.ndarray) -> np.ndarray:
+    w = np.asarray(w, dtype=np.float64)
+    theta = float(np.linalg.norm(w))
+    if theta < 1e-12:
+        return np.eye(3) + skew(w)
+    k = skew(w / theta)
+    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+
+
+def so3_log(R: np.ndarray) -> np.ndarray:
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    theta = float(np.arccos(c))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-8:
+        return 0.5 * v
+    if np.pi - theta < 1e-6:
+        # near pi: axis from the symmetric part
+        A = (R + np.eye(3)) / 2.0
+        axis = A[:, int(np.argmax(np.diag(A)))]
+        axis = axis / np.linalg.norm(axis)
+        return theta * axis
+    return theta / (2.0 * np.sin(theta)) * v
+
+
+def rotation_angle_deg(R: np.ndarray) -> float:
+    return float(np.degrees(np.linalg.norm(so3_log(R))))
+
+
+def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.asarray(t).ravel()
+    return T
+
+
+def inv_T(T: np.ndarray) -> np.ndarray:
+    R, t = T[:3, :3], T[:3, 3]
+    return make_T(R.T, -R.T @ t)
+
+
+def transform(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ T[:3, :3].T + T[:3, 3]
+
+
+def camera_centre(T_cw: np.ndarray) -> np.ndarray:
+    return -T_cw[:3, :3].T @ T_cw[:3, 3]
+
+
+def triangulate(P1: np.ndarray, P2: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Linear (DLT) triangulation, vectorised: P 3x4 in normalised or pixel coords, x (N,2)."""
+    n = len(x1)
+    A = np.empty((n, 4, 4))
+    A[:, 0] = x1[:, 0:1] * P1[2] - P1[0]
+    A[:, 1] = x1[:, 1:2] * P1[2] - P1[1]
+    A[:, 2] = x2[:, 0:1] * P2[2] - P2[0]
+    A[:, 3] = x2[:, 1:2] * P2[2] - P2[1]
+    _, _, vt = np.linalg.svd(A)
+    X = vt[:, -1, :]
+    w = X[:, 3:4]
+    w = np.where(np.abs(w) < 1e-12, 1e-12, w)
+    return X[:, :3] / w
+
+
+def parallax_deg(points: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    a = points - c1
+    b = points - c2
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True
+            ) -> Tuple[float, np.ndarray, np.ndarray]:
+    """s, R, t minimising sum |dst - (s R src + t)|^2 (Umeyama 1991). src, dst: (N, 3)."""
+    src = np.asarray(src, dtype=np.float64)
+    dst = np.asarray(dst, dtype=np.float64)
+    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3 or len(src) < 3:
+        raise ValueError("umeyama needs two (N, 3) arrays with N >= 3")
+    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
+    xs, xd = src - mu_s, dst - mu_d
+    n = len(src)
+    cov = xd.T @ xs / n
+    U, D, Vt = np.linalg.svd(cov)
+    S = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        S[2, 2] = -1.0
+    R = U @ S @ Vt
+    if with_scale:
+        var_s = np.sum(xs ** 2) / n
+        s = float(np.trace(np.diag(D) @ S) / var_s) if var_s > 0 else 1.0
+    else:
+        s = 1.0
+    t = mu_d - s * R @ mu_s
+    return s, R, t
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """(qx, qy, qz, qw) with qw >= 0."""
+    m = R
+    tr = np.trace(m)
+    if tr > 0:
+        s = np.sqrt(tr + 1.0) * 2
+        qw, qx = 0.25 * s, (m[2, 1] - m[1, 2]) / s
+        qy, qz = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        qw, qx = (m[2, 1] - m[1, 2]) / s, 0.25 * s
+        qy, qz = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        qw, qx = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        qy, qz = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        qw, qx = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        qy, qz = (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    q = np.array([qx, qy, qz, qw])
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

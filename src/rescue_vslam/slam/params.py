@@ -1,0 +1,143 @@
+"""SLAM parameters: defaults from ``config/slam.yaml``, user overrides, every key validated."""
+
+import math
+import os
+from typing import Any, Callable, Dict, Mapping, Optional
+
+from ..config import PACKAGE_ROOT, read_yaml_mapping
+from ..errors import InputError
+
+DEFAULT_SLAM_CONFIG = os.path.join(PACKAGE_ROOT, "config", "slam.yaml")
+
+
+def _num(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError("config key '%s': must be a number, got %r" % (key, value))
+    return float(value)
+
+
+def _int_min(lo: int) -> Callable[[str, Any], int]:
+    def check(key: str, value: Any) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+            raise InputError("config key '%s': must be an integer >= %d, got %r" % (key, lo, value))
+        return int(value)
+    return check
+
+
+def _range(lo: float, hi: float, lo_open: bool = False) -> Callable[[str, Any], float]:
+    def check(key: str, value: Any) -> float:
+        v = _num(key, value)
+        if v > hi or v < lo or (lo_open and v == lo):
+            raise InputError("config key '%s': must be in %s%g, %g], got %r"
+                             % (key, "(" if lo_open else "[", lo, hi, value))
+        return v
+    return check
+
+
+def _bool(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise InputError("config key '%s': must be true or false, got %r" % (key, value))
+    return value
+
+
+def _opt_positive(key: str, value: Any) -> Optional[float]:
+    if value is None:
+        return None
+    v = _num(key, value)
+    if v <= 0:
+        raise InputError("config key '%s': must be null or > 0, got %r" % (key, value))
+    return v
+
+
+def _opt_path(key: str, value: Any) -> Optional[str]:
+    if value is None or value == "":
+        return None
+    if not isinstance(value, str):
+        raise InputError("config key '%s': must be a path or null, got %r" % (key, value))
+    return os.path.expanduser(value)
+
+
+INF = float("inf")
+CHECKS = {
+    "orb_features": _int_min(100),
+    "orb_scale_factor": _range(1.0, 2.0, lo_open=True),
+    "orb_levels": _int_min(1),
+    "orb_fast_threshold": _int_min(1),
+    "grid_cell_px": _int_min(8),
+    "init_min_matches": _int_min(8),
+    "init_min_points": _int_min(8),
+    "init_min_parallax_deg": _range(0.0, 90.0),
+    "init_homography_ratio": _range(0.0, 1.0),
+    "init_max_reference_age": _int_min(1),
+    "metric_depth_prior": _opt_positive,
+    "match_max_hamming": _int_min(1),
+    "match_ratio": _range(0.0, 1.0, lo_open=True),
+    "search_radius_motion": _range(0.0, 1000.0, lo_open=True),
+    "search_radius_local": _range(0.0, 1000.0, lo_open=True),
+    "min_tracked_points": _int_min(6),
+    "reloc_min_inliers": _int_min(6),
+    "kf_max_translation": _range(0.0, INF, lo_open=True),
+    "kf_max_rotation_deg": _range(0.0, 180.0, lo_open=True),
+    "kf_min_tracked_ratio": _range(0.0, 1.0),
+    "kf_max_frames": _int_min(1),
+    "covisible_keyframes": _int_min(1),
+    "triangulation_neighbours": _int_min(1),
+    "min_triangulation_parallax_deg": _range(0.0, 90.0),
+    "ba_window": _int_min(2),
+    "ba_fixed": _int_min(1),
+    "ba_iterations": _int_min(1),
+    "ba_huber_px": _range(0.0, 1000.0, lo_open=True),
+    "redundant_kf_ratio": _range(0.0, 1.0, lo_open=True),
+    "loop_closure": _bool,
+    "vocabulary": _opt_path,
+    "loop_min_keyframe_gap": _int_min(1),
+    "loop_min_score": _range(0.0, 1.0),
+    "loop_consistency": _int_min(1),
+    "loop_min_inliers": _int_min(6),
+    "threaded": _bool,
+}
+KEYS = tuple(CHECKS)
+
+
+class SlamParams:
+    """Validated parameters as attributes (``params.orb_features`` …)."""
+
+    def __init__(self, values: Mapping[str, Any], source: str = "config") -> None:
+        unknown = sorted(set(values) - set(KEYS))
+        if unknown:
+            raise InputError("unknown config key '%s' in %s" % (unknown[0], source))
+        missing = [k for k in KEYS if k not in values]
+        if missing:
+            raise InputError("config key '%s' missing in %s" % (missing[0], source))
+        self._values = {k: CHECKS[k](k, values[k]) for k in KEYS}
+        for k, v in self._values.items():
+            setattr(self, k, v)
+
+    def as_dict(self) -> Dict[str, Any]:
+        return dict(self._values)
+
+    def replace(self, **changes: Any) -> "SlamParams":
+        values = self.as_dict()
+        values.update(changes)
+        return SlamParams(values, "overrides")
+
+
+def load_params(override_path: Optional[str] = None,
+                overrides: Optional[Mapping[str, Any]] = None,
+                defaults_path: str = DEFAULT_SLAM_CONFIG) -> SlamParams:
+    """Defaults from ``config/slam.yaml``, then keys of ``override_path``, then ``overrides``."""
+    values = read_yaml_mapping(defaults_path, "default SLAM config")
+    source = defaults_path
+    if override_path is not None:
+        user = read_yaml_mapping(override_path, "config")
+        unknown = sorted(set(user) - set(KEYS))
+        if unknown:
+            raise InputError("unknown config key '%s' in %s" % (unknown[0], override_path))
+        values.update(user)
+        source = override_path
+    if overrides:
+        unknown = sorted(set(overrides) - set(KEYS))
+        if unknown:
+            raise InputError("unknown config key '%s'" % unknown[0])
+        values.update(overrides)
+    return SlamParams(values, source)
