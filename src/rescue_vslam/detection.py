@@ -97,6 +97,9 @@ class Detector:
         try:
             from ultralytics import YOLO
             self.model = YOLO(self.model_path, task="detect")
+            # Ultralytics opens exported models lazily: one warm-up frame turns a broken file
+            # into an error here (not mid-run) and takes the first-call cost out of the loop.
+            self.model.predict(np.zeros((64, 64, 3), np.uint8), **self.predict_kwargs())
         except Exception as exc:  # Ultralytics raises many types for a bad file
             raise InputError("model unreadable: %s (%s)" % (self.model_path,
                                                             str(exc).splitlines()[0] if str(exc) else type(exc).__name__))

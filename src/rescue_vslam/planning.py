@@ -136,7 +136,8 @@ def _grid_graph(occ: np.ndarray, start: Cell) -> csr_matrix:
     free = occ == 0
     free[start] = True
     index = np.arange(rows * cols).reshape(rows, cols)
-    sources, targets, weights = [], [], []
+    empty = np.zeros(0, dtype=np.int64)
+    sources, targets, weights = [empty], [empty], [np.zeros(0)]
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
             if dr == 0 and dc == 0:
