@@ -1,6 +1,10 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(rescue_vslam)
 
+# ./rescue is the developer entry point at the repository root (sets up the machine and the
+# workspace); it is not part of the installed package.
+#catkin_lint: ignore uninstalled_script
+
 find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
 
 catkin_python_setup()
@@ -20,6 +24,11 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
 catkin_install_python(
   PROGRAMS
   scripts/rescue_cli
+  scripts/camera_node
+  scripts/slam_node
+  scripts/detector_node
+  scripts/planner_node
+  scripts/recorder_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
