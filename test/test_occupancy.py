@@ -50,9 +50,17 @@ def test_colour_mask_any_channel():
     assert build_occupancy(mask, 30, 30)[0, 0] == 1
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(h=st.integers(1, 90), w=st.integers(1, 90), rows=st.integers(1, 30), cols=st.integers(1, 30),
        density=st.floats(0, 0.05), seed=st.integers(0, 10 ** 6))
 def test_matches_the_papers_loop(h, w, rows, cols, density, seed):
     mask = (np.random.default_rng(seed).random((h, w)) < density).astype(np.uint8)
     assert np.array_equal(build_occupancy(mask, rows, cols), reference_occupancy(mask, rows, cols))
+
+
+@pytest.mark.parametrize("h,w", [(1, 1), (2, 3), (20, 45), (59, 31)])
+def test_grid_finer_than_frame(h, w):
+    rng = np.random.default_rng(h * 100 + w)
+    for _ in range(20):
+        mask = (rng.random((h, w)) < 0.3).astype(np.uint8)
+        assert np.array_equal(build_occupancy(mask, 30, 30), reference_occupancy(mask, 30, 30))

@@ -1,6 +1,7 @@
 """Overlays drawn on the camera frame: the sector map and the navigation map."""
 
-from typing import Optional, Sequence, Tuple
+from functools import lru_cache
+from typing import Optional, Tuple
 
 import cv2
 import numpy as np
@@ -26,12 +27,22 @@ def _thickness(width: int) -> int:
     return max(1, int(round(width / 640.0)))
 
 
-def blend(base: np.ndarray, layer: np.ndarray, mask: np.ndarray, alpha: float) -> np.ndarray:
-    """``base`` with ``layer`` laid over it at opacity ``alpha`` where ``mask`` is set."""
-    out = base.copy()
-    mixed = cv2.addWeighted(base, 1.0 - alpha, layer, alpha, 0.0)
-    out[mask] = mixed[mask]
-    return out
+def blend_layer(image: np.ndarray, layer: Tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """``image`` with a sparse layer (flat pixel indices, their colours, their opacities)
+    blended in place; touches only the layer's pixels, so it is cheap on a full frame."""
+    index, colours, alpha = layer
+    if index.size:
+        flat = image.reshape(-1, 3)
+        mixed = flat[index] * (1.0 - alpha) + colours * alpha
+        flat[index] = mixed.astype(np.uint8)
+    return image
+
+
+def layer_from_canvas(canvas: np.ndarray, drawn: np.ndarray, alpha: np.ndarray):
+    """A sparse layer from a drawn canvas: the pixels where ``drawn`` is set."""
+    index = np.flatnonzero(drawn)
+    return (index, canvas.reshape(-1, 3)[index].astype(np.float32),
+            alpha.reshape(-1)[index, None].astype(np.float32))
 
 
 def put_label(image: np.ndarray, text: str, origin: Tuple[int, int], colour: Colour,
@@ -56,6 +67,52 @@ def _grid_lines(shape: Tuple[int, int], rows: int, cols: int, thickness: int) ->
     return lines > 0
 
 
+@lru_cache(maxsize=16)
+def sector_layer(height: int, width: int, rows: int, cols: int, alpha: float):
+    """The sector grid lines and the corner labels, as one cached sparse layer."""
+    thick, scale = _thickness(width), _text_scale(width)
+    canvas = np.zeros((height, width, 3), np.uint8)
+    opacity = np.zeros((height, width), np.float32)
+    lines = _grid_lines((height, width), rows, cols, thick + 1)
+    canvas[lines] = GRID_COLOUR
+    opacity[lines] = alpha
+    ys, xs = cell_bounds(height, rows), cell_bounds(width, cols)
+    labels = np.zeros((height, width, 3), np.uint8)
+    marked = np.zeros((height, width, 3), np.uint8)
+    for r in range(rows):
+        for c in range(cols):
+            origin = (xs[c] + 4, ys[r] + 4)
+            put_label(labels, cell_label(r, c), origin, GRID_COLOUR, scale * 1.2, max(1, thick),
+                      background=(30, 30, 30))
+            put_label(marked, cell_label(r, c), origin, (1, 1, 1), scale * 1.2, max(1, thick),
+                      background=(1, 1, 1))
+    in_label = marked[:, :, 0] > 0
+    canvas[in_label] = labels[in_label]
+    opacity[in_label] = min(1.0, alpha + 0.3)
+    return layer_from_canvas(canvas, opacity > 0, opacity)
+
+
+@lru_cache(maxsize=16)
+def _navigation_layer(height: int, width: int, occupancy_bytes: bytes, rows: int, cols: int):
+    occupancy = np.frombuffer(occupancy_bytes, np.uint8).reshape(rows, cols)
+    ys, xs = cell_bounds(height, rows), cell_bounds(width, cols)
+    canvas = np.zeros((height, width, 3), np.uint8)
+    opacity = np.zeros((height, width), np.float32)
+    for r, c in np.argwhere(occupancy != 0):
+        canvas[ys[r]:ys[r + 1], xs[c]:xs[c + 1]] = OCCUPIED_COLOUR
+        opacity[ys[r]:ys[r + 1], xs[c]:xs[c + 1]] = 0.6
+    lines = _grid_lines((height, width), rows, cols, 1)
+    canvas[lines] = GRID_COLOUR
+    opacity[lines] = np.maximum(opacity[lines], 0.25)
+    return layer_from_canvas(canvas, opacity > 0, opacity)
+
+
+def navigation_layer(height: int, width: int, occupancy: np.ndarray):
+    """The navigation grid and its occupied cells, as a sparse layer (cached per grid)."""
+    occupancy = np.ascontiguousarray(occupancy != 0, dtype=np.uint8)
+    return _navigation_layer(height, width, occupancy.tobytes(), *occupancy.shape)
+
+
 def draw_detection(image: np.ndarray, det, text: str, colour: Colour, thickness: int,
                    scale: float) -> None:
     cv2.rectangle(image, (int(det.x1), int(det.y1)), (int(det.x2), int(det.y2)), colour, thickness)
@@ -72,15 +129,7 @@ def draw_sector_overlay(frame_bgr: np.ndarray, result, grid_rows: int = 3, grid_
     corner, and each detection's box, centroid and sector label."""
     height, width = frame_bgr.shape[:2]
     thick, scale = _thickness(width), _text_scale(width)
-    lines = _grid_lines((height, width), grid_rows, grid_cols, thick + 1)
-    out = blend(frame_bgr, np.full_like(frame_bgr, 255), lines, alpha)
-    ys, xs = cell_bounds(height, grid_rows), cell_bounds(width, grid_cols)
-    labels = out.copy()
-    for r in range(grid_rows):
-        for c in range(grid_cols):
-            put_label(labels, cell_label(r, c), (xs[c] + 4, ys[r] + 4), GRID_COLOUR, scale * 1.2,
-                      max(1, thick), background=(30, 30, 30))
-    out = cv2.addWeighted(out, 1.0 - alpha, labels, alpha, 0.0)
+    out = blend_layer(frame_bgr.copy(), sector_layer(height, width, grid_rows, grid_cols, alpha))
     for index, det in enumerate(result.detections):
         colour = TARGET_COLOUR if index == result.target else BOX_COLOUR
         text = "%s %.2f" % (result.sectors[index], det.confidence)
@@ -94,19 +143,15 @@ def cell_centre(row: int, col: int, ys: np.ndarray, xs: np.ndarray) -> Tuple[int
     return int((xs[col] + xs[col + 1] - 1) // 2), int((ys[row] + ys[row + 1] - 1) // 2)
 
 
-def draw_navigation_overlay(frame_bgr: np.ndarray, result, alpha: float = 0.5) -> np.ndarray:
+def draw_navigation_overlay(frame_bgr: np.ndarray, result) -> np.ndarray:
     """The frame with the navigation grid, occupied cells, every person (rank), START, the
     recommended GOAL and the A* path to it as a red polyline."""
     height, width = frame_bgr.shape[:2]
     rows, cols = result.occupancy.shape
     thick, scale = _thickness(width), _text_scale(width)
     ys, xs = cell_bounds(height, rows), cell_bounds(width, cols)
-    out = (frame_bgr * 0.8).astype(np.uint8)
-    occupied = np.zeros((height, width), dtype=bool)
-    for r, c in np.argwhere(result.occupancy != 0):
-        occupied[ys[r]:ys[r + 1], xs[c]:xs[c + 1]] = True
-    out = blend(out, np.full_like(out, OCCUPIED_COLOUR), occupied, 0.6)
-    out = blend(out, np.full_like(out, 255), _grid_lines((height, width), rows, cols, 1), 0.25)
+    out = cv2.convertScaleAbs(frame_bgr, alpha=0.8)       # dimmed, so the overlay stands out
+    blend_layer(out, navigation_layer(height, width, result.occupancy))
     path = result.target_path
     if path:
         points = np.array([cell_centre(r, c, ys, xs) for r, c in path], dtype=np.int32)

@@ -75,6 +75,48 @@ def annotate(frame: np.ndarray, result: FrameResult, config: Config) -> np.ndarr
                         draw_navigation_overlay(frame, result))
 
 
+class AnnotationWriter:
+    """Draws the overlays and encodes annotated.mp4 on a background thread, so the detector
+    of the next frame runs while this one is drawn and encoded (OpenCV and numpy release the
+    GIL). Frames keep their order; an error on the thread is raised on the next call."""
+
+    def __init__(self, video: AnnotatedVideo, config: Config, depth: int = 4):
+        import queue
+        import threading
+        self.video = video
+        self.config = config
+        self.queue = queue.Queue(maxsize=depth)
+        self.error = None
+        self.thread = threading.Thread(target=self._work, name="annotated-video", daemon=True)
+        self.thread.start()
+
+    def _work(self) -> None:
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            if self.error is None:
+                try:
+                    self.video.write(annotate(item[0], item[1], self.config))
+                except BaseException as exc:  # handed to the main thread
+                    self.error = exc
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def write(self, frame: np.ndarray, result: FrameResult) -> None:
+        self._raise()
+        self.queue.put((frame, result))
+
+    def close(self) -> None:
+        """Finish every queued frame, then close the video (renamed into place)."""
+        self.queue.put(None)
+        self.thread.join()
+        self.video.close()
+        self._raise()
+
+
 def _progress(total: int, disable: bool):
     from tqdm import tqdm
     return tqdm(total=total or None, unit="frame", desc="video", disable=disable,
@@ -111,7 +153,8 @@ def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional
     done_refs = []
     totals = Counter()
     targets = Counter()
-    video = AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), source.fps)
+    video = AnnotationWriter(AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), source.fps),
+                             config)
     csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
     bar = _progress(expected, disable=not (sys.stderr.isatty() if progress is None else progress))
     processed = 0
@@ -120,7 +163,7 @@ def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional
             want_ref = index in planned
             result = pipeline.process(frame, with_cost_field=want_ref)
             csv_out.write_frame(index, result)
-            video.write(annotate(frame, result, config))
+            video.write(frame, result)
             if want_ref:
                 write_reference_frame(out_dir, index, frame, result, config.grid_rows, config.grid_cols)
                 done_refs.append(index)

@@ -28,12 +28,25 @@ def build_occupancy(mask: Optional[np.ndarray], rows: int, cols: int,
     if mask.ndim != 2:
         raise ValueError("mask must be 2-D, got shape %r" % (mask.shape,))
     height, width = mask.shape
-    nonzero = (mask != 0).astype(np.int64)
-    # Summed-area table: any-non-zero per cell in O(H*W + rows*cols), without a Python loop.
-    table = np.zeros((height + 1, width + 1), dtype=np.int64)
-    table[1:, 1:] = nonzero.cumsum(axis=0).cumsum(axis=1)
     ys = cell_bounds(height, rows)
     xs = cell_bounds(width, cols)
-    counts = (table[ys[1:]][:, xs[1:]] - table[ys[:-1]][:, xs[1:]]
-              - table[ys[1:]][:, xs[:-1]] + table[ys[:-1]][:, xs[:-1]])
-    return (counts > 0).astype(np.uint8)
+    band_rows = _any_per_band(mask != 0, ys, axis=0)
+    return _any_per_band(band_rows, xs, axis=1).astype(np.uint8)
+
+
+def _any_per_band(values: np.ndarray, edges: np.ndarray, axis: int) -> np.ndarray:
+    """Logical OR over each band [edges[i], edges[i+1]) along ``axis``; empty bands are False.
+
+    np.logical_or.reduceat does the work in one pass; it returns the single element at a
+    repeated edge and rejects an edge equal to the length, so those (empty) bands are
+    zeroed afterwards.
+    """
+    size = values.shape[axis]
+    starts = np.minimum(edges[:-1], size - 1)
+    out = np.logical_or.reduceat(values, starts, axis=axis)
+    empty = edges[1:] <= edges[:-1]
+    if empty.any():
+        index = [slice(None)] * values.ndim
+        index[axis] = empty
+        out[tuple(index)] = False
+    return out
