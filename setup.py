@@ -5,4 +5,5 @@ from catkin_pkg.python_setup import generate_distutils_setup
 setup(**generate_distutils_setup(
     packages=["rescue_vslam", "rescue_vslam.slam"],
     package_dir={"": "src"},
+    package_data={"rescue_vslam.slam": ["data/*"]},
 ))
