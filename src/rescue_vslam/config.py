@@ -9,7 +9,7 @@ import yaml
 
 from .errors import InputError
 
-PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 DEFAULT_CONFIG_PATH = os.path.join(PACKAGE_ROOT, "config", "rescue.yaml")
 
 
