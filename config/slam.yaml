@@ -33,7 +33,7 @@ kf_max_frames: 10           # at most this many frames between keyframes
 
 # --- local mapping and bundle adjustment ---
 covisible_keyframes: 8      # keyframes whose points form the local map
-triangulation_neighbours: 4 # covisible keyframes to triangulate new points with
+triangulation_neighbours: 3 # covisible keyframes to triangulate new points with
 min_triangulation_parallax_deg: 0.8
 ba_window: 5                # keyframes optimised by local BA
 ba_fixed: 2                 # older covisible keyframes held fixed in local BA

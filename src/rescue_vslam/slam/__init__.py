@@ -8,5 +8,5 @@ ties them together and :func:`run_slam` drives a whole sequence for the CLI.
 
 from .camera import PinholeCamera, load_calibration  # noqa: F401
 from .params import SlamParams, load_params  # noqa: F401
-# from .system import SlamSystem, TrackingState  # noqa: F401
-# from .runner import run_slam  # noqa: F401
+from .system import SlamSystem, TrackingState  # noqa: F401
+from .runner import run_slam  # noqa: F401

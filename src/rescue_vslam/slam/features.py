@@ -21,7 +21,10 @@ def hamming_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(len(a), len(b)) Hamming distances, computed by OpenCV."""
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)), dtype=np.int32)
-    return cv2.batchDistance(a, b, cv2.CV_32S, normType=cv2.NORM_HAMMING)[0]
+    bits_a = np.unpackbits(a, axis=1).astype(np.int32)
+    bits_b = np.unpackbits(b, axis=1).astype(np.int32)
+    # |a xor b| = |a| + |b| - 2 a.b on bit vectors
+    return (bits_a.sum(1)[:, None] + bits_b.sum(1)[None, :] - 2 * bits_a @ bits_b.T).astype(np.int32)
 
 
 class Frame:
@@ -56,7 +59,7 @@ class Frame:
 
 class OrbExtractor:
     def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
-                 fast_threshold: int = 12, cell_px: int = 32, oversample: float = 2.5) -> None:
+                 fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6) -> None:
         self.n_features = n_features
         self.scale_factor = scale_factor
         self.cell_px = cell_px
@@ -64,14 +67,12 @@ class OrbExtractor:
                                   nlevels=n_levels, edgeThreshold=19, patchSize=31,
                                   fastThreshold=fast_threshold)
 
-    def distribute(self, keypoints, shape) -> list:
-        """The best keypoints, spread over a grid per pyramid level (round robin over cells)."""
-        n = len(keypoints)
+    def distribute(self, xy: np.ndarray, resp: np.ndarray, octv: np.ndarray, shape) -> np.ndarray:
+        """Indices of the best keypoints, spread over a grid per pyramid level (round robin
+        over cells: every cell's best first, then every cell's second best, ...)."""
+        n = len(xy)
         if n <= self.n_features:
-            return list(keypoints)
-        xy = np.array([k.pt for k in keypoints], dtype=np.float32)
-        resp = np.array([k.response for k in keypoints], dtype=np.float32)
-        octv = np.array([k.octave for k in keypoints], dtype=np.int64)
+            return np.arange(n)
         h, w = shape[:2]
         cell = (self.cell_px * self.scale_factor ** octv)
         cols = np.ceil(w / cell).astype(np.int64)
@@ -85,22 +86,24 @@ class OrbExtractor:
         rank[order] = np.arange(n) - first
         keep = np.lexsort((-resp, rank))[: self.n_features]
         keep.sort()
-        return [keypoints[i] for i in keep]
+        return keep
 
     def extract(self, image: np.ndarray, camera: PinholeCamera, index: int = 0,
                 timestamp: float = 0.0) -> Frame:
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-        kps = self.orb.detect(gray, None)
-        kps = self.distribute(kps, gray.shape)
-        kps, desc = self.orb.compute(gray, kps)
+        # one pass (detectAndCompute: one pyramid), then the grid picks among the candidates
+        kps, desc = self.orb.detectAndCompute(gray, None)
         size = (gray.shape[1], gray.shape[0])
         if desc is None or len(kps) == 0:
             return Frame(index, timestamp, np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
                          np.zeros((0, 32), dtype=np.uint8), self.scale_factor, size)
-        raw = np.array([k.pt for k in kps], dtype=np.float64)
-        octave = np.array([k.octave for k in kps], dtype=np.int64)
-        uv = camera.undistort(raw)
-        return Frame(index, timestamp, uv, octave, desc, self.scale_factor, size)
+        xy = np.array([k.pt for k in kps], dtype=np.float64)
+        resp = np.array([k.response for k in kps], dtype=np.float64)
+        octv = np.array([k.octave for k in kps], dtype=np.int64)
+        keep = self.distribute(xy, resp, octv, gray.shape)
+        uv = camera.undistort(xy[keep])
+        return Frame(index, timestamp, uv, octv[keep], np.ascontiguousarray(desc[keep]),
+                     self.scale_factor, size)
 
 
 def match_knn_ratio(desc1: np.ndarray, desc2: np.ndarray, ratio: float, max_dist: int,

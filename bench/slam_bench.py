@@ -1,0 +1,139 @@
+"""SLAM benchmark on ``../shared/data/kitti06_0000_0050``: ATE (Sim(3)) and fps of our SLAM
+(the ``./rescue slam`` code path, default config) next to a plain frame-to-frame
+essential-matrix ORB VO baseline run here too; pose ratio and time per stage.
+
+``run(results)`` fills ``results["slam"]`` (plain JSON); ``python bench/slam_bench.py`` prints it.
+"""
+
+import glob
+import json
+import os
+import platform
+import sys
+import time
+from typing import Any, Dict
+
+import cv2
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, "src"))
+
+DATA = os.path.normpath(os.path.join(ROOT, "..", "shared", "data", "kitti06_0000_0050"))
+
+
+def baseline_vo(folder: str, calib: str, n_features: int = 2000) -> Dict[str, Any]:
+    """ORB + BFMatcher (Hamming, Lowe ratio 0.75) + findEssentialMat (RANSAC) + recoverPose,
+    chained frame to frame with unit-length steps (monocular: no scale)."""
+    from rescue_vslam.slam.camera import load_calibration
+    cam = load_calibration(calib)
+    K = cam.K
+    orb = cv2.ORB_create(n_features)
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+    files = sorted(glob.glob(os.path.join(folder, "*.png")))
+    T_wc = np.eye(4)
+    poses = {0: T_wc.copy()}
+    prev = None
+    t0 = time.perf_counter()
+    for i, f in enumerate(files):
+        img = cv2.imread(f, cv2.IMREAD_GRAYSCALE)
+        kp, des = orb.detectAndCompute(img, None)
+        if prev is not None and des is not None and prev[1] is not None:
+            knn = bf.knnMatch(prev[1], des, k=2)
+            matches = [m[0] for m in knn if len(m) == 2 and m[0].distance < 0.75 * m[1].distance]
+            if len(matches) >= 8:
+                p1 = np.float64([prev[0][m.queryIdx].pt for m in matches])
+                p2 = np.float64([kp[m.trainIdx].pt for m in matches])
+                E, mask = cv2.findEssentialMat(p1, p2, K, cv2.RANSAC, 0.999, 1.0)
+                if E is not None and E.shape == (3, 3):
+                    _, R, t, _ = cv2.recoverPose(E, p1, p2, K, mask=mask)
+                    T_rel = np.eye(4)  # camera i-1 -> camera i (x_i = R x_{i-1} + t)
+                    T_rel[:3, :3] = R
+                    T_rel[:3, 3] = t.ravel() / max(np.linalg.norm(t), 1e-12)
+                    T_wc = T_wc @ np.linalg.inv(T_rel)
+                    poses[i] = T_wc.copy()
+        prev = (kp, des)
+    dt = time.perf_counter() - t0
+    return {"poses": poses, "frames": len(files), "seconds": dt}
+
+
+def _ate(poses: Dict[int, np.ndarray], gt: np.ndarray) -> float:
+    from rescue_vslam.slam.evaluation import ate
+    idx = sorted(i for i in poses if i < len(gt))
+    est = np.array([poses[i][:3, 3] for i in idx])
+    return ate(est, gt[idx, :3, 3]).rmse
+
+
+def run(results: Dict[str, Any]) -> None:
+    from rescue_vslam.slam.evaluation import read_kitti_poses
+    from rescue_vslam.slam.runner import run_slam
+    folder = os.path.join(DATA, "image_l")
+    calib = os.path.join(DATA, "calib.txt")
+    gt_path = os.path.join(DATA, "poses.txt")
+    out: Dict[str, Any] = {
+        "sequence": "kitti06_0000_0050",
+        "machine": {"cpu_cores": os.cpu_count(), "platform": platform.platform(),
+                    "python": platform.python_version(), "opencv": cv2.__version__},
+    }
+    if not os.path.isdir(folder):
+        out["skipped"] = "data not found: %s" % DATA
+        results["slam"] = out
+        return
+    gt = read_kitti_poses(gt_path)
+    s = run_slam(folder, calib, out_dir=None, gt=gt_path)
+    n = s["frames"]
+    stages = {k: v["total_s"] for k, v in s["stages"].items()}
+    out["slam"] = {
+        "ate_rmse_m": round(float(s["ate"]), 4),
+        "fps": round(s["fps"], 2),
+        "fps_including_final_mapping": round(s["fps_including_drain"], 2),
+        "startup_s": round(s["startup_s"], 3),
+        "frames": n, "frames_with_pose": s["frames_with_pose"],
+        "pose_percent": round(100.0 * s["pose_ratio"], 1),
+        "keyframes": s["keyframes"], "points": s["points"], "loops": s["loops"],
+        "rpe_trans_rmse_m": round(float(s["evaluation"]["rpe_trans_rmse"]), 4),
+        "stage_seconds_total": {k: round(v, 3) for k, v in sorted(stages.items())},
+        "stage_ms_per_frame": {k: round(1000.0 * v / n, 2) for k, v in sorted(stages.items())},
+        "threaded": s["threaded"],
+        "note": ("features/matching/pose run in the tracking thread; mapping (triangulation, "
+                 "fusion, culling) and loop detection/correction in the local-mapping thread; "
+                 "local_ba is wall time of the GTSAM worker process seen from that thread"),
+    }
+    vo = baseline_vo(folder, calib)
+    vo_ate = _ate(vo["poses"], gt)
+    out["baseline_vo"] = {
+        "ate_rmse_m": round(vo_ate, 4), "fps": round(vo["frames"] / vo["seconds"], 2),
+        "pose_percent": round(100.0 * len(vo["poses"]) / vo["frames"], 1),
+        "method": "ORB 2000 + BFMatcher Hamming ratio 0.75 + findEssentialMat RANSAC + "
+                  "recoverPose, chained with unit steps",
+    }
+    out["ratio"] = {
+        "ate_baseline_over_slam": round(vo_ate / max(float(s["ate"]), 1e-9), 2),
+        "fps_slam_over_baseline": round(s["fps"] / max(out["baseline_vo"]["fps"], 1e-9), 2),
+    }
+    out["targets"] = {"ate_le_0.10": bool(s["ate"] <= 0.10),
+                      "pose_ge_90pct": bool(s["pose_ratio"] >= 0.9),
+                      "fps_ge_15": bool(s["fps"] >= 15.0)}
+    results["slam"] = out
+    _print_table(out)
+
+
+def _print_table(out: Dict[str, Any]) -> None:
+    s, b = out["slam"], out["baseline_vo"]
+    print("SLAM benchmark on %s (%d cores)" % (out["sequence"], out["machine"]["cpu_cores"]))
+    print("%-26s %10s %8s %8s" % ("", "ATE [m]", "fps", "pose %"))
+    print("%-26s %10.4f %8.2f %8.1f" % ("rescue_vslam SLAM", s["ate_rmse_m"], s["fps"],
+                                        s["pose_percent"]))
+    print("%-26s %10.4f %8.2f %8.1f" % ("baseline E-matrix VO", b["ate_rmse_m"], b["fps"],
+                                        b["pose_percent"]))
+    print("ratio: ATE baseline/SLAM %.2f, fps SLAM/baseline %.2f"
+          % (out["ratio"]["ate_baseline_over_slam"], out["ratio"]["fps_slam_over_baseline"]))
+    print("ms per frame by stage: " + ", ".join("%s %.1f" % kv
+                                                for kv in s["stage_ms_per_frame"].items()))
+
+
+if __name__ == "__main__":
+    res: Dict[str, Any] = {}
+    run(res)
+    print(json.dumps(res, indent=2))

@@ -1,0 +1,269 @@
+"""Bundle adjustment through GTSAM (Levenberg-Marquardt, Huber robust cost):
+local BA of keyframe poses and points over a window, motion-only pose refinement (scipy
+least squares, Huber), and a Sim(3) pose graph for loop closure.
+
+``local_ba_problem`` is plain arrays in, plain arrays out, so it can run in a worker process:
+GTSAM's optimiser holds the GIL, and a thread would stall tracking."""
+
+from typing import Dict, List, Tuple
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .geometry import inv_T, so3_exp
+
+CHI2_2D = 5.991
+
+
+def _gtsam():
+    import gtsam  # noqa: WPS433 (imported lazily: the worker process and tests need it only here)
+    return gtsam
+
+
+def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
+                     obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
+                     K: Tuple[float, float, float, float], huber: float, iterations: int
+                     ) -> Tuple[np.ndarray, np.ndarray, float, float]:
+    """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM; fixed poses stay.
+    Returns poses, points, initial error and final error."""
+    gtsam = _gtsam()
+    X = gtsam.symbol_shorthand.X
+    L = gtsam.symbol_shorthand.L
+    cal = gtsam.Cal3_S2(K[0], K[1], 0.0, K[2], K[3])
+    graph = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    fixed_noise = gtsam.noiseModel.Isotropic.Sigma(6, 1e-6)
+    for i in range(len(T_cw)):
+        pose = gtsam.Pose3(inv_T(T_cw[i]))
+        values.insert(X(i), pose)
+        if fixed[i]:
+            # a tight prior, not NonlinearEquality: the latter makes LM several times slower
+            graph.add(gtsam.PriorFactorPose3(X(i), pose, fixed_noise))
+    for j in range(len(points)):
+        values.insert(L(j), points[j])
+    huber_m = gtsam.noiseModel.mEstimator.Huber.Create(huber)
+    models = {}
+    for k in range(len(obs_kf)):
+        s = float(obs_sigma[k])
+        model = models.get(s)
+        if model is None:
+            model = gtsam.noiseModel.Robust.Create(huber_m, gtsam.noiseModel.Isotropic.Sigma(2, s))
+            models[s] = model
+        graph.add(gtsam.GenericProjectionFactorCal3_S2(obs_uv[k], model, X(int(obs_kf[k])),
+                                                        L(int(obs_pt[k])), cal))
+    params = gtsam.LevenbergMarquardtParams()
+    params.setMaxIterations(iterations)
+    params.setRelativeErrorTol(1e-4)
+    params.setlambdaInitial(1.0)
+    e0 = graph.error(values)
+    opt = gtsam.LevenbergMarquardtOptimizer(graph, values, params)
+    result = opt.optimize()
+    e1 = graph.error(result)
+    poses = np.array([inv_T(result.atPose3(X(i)).matrix()) for i in range(len(T_cw))])
+    pts = np.array([result.atPoint3(L(j)) for j in range(len(points))]).reshape(-1, 3)
+    return poses, pts, e0, e1
+
+
+def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
+                      obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
+                      K: Tuple[float, float, float, float]) -> Tuple[np.ndarray, np.ndarray]:
+    R = T_cw[obs_kf, :3, :3]
+    t = T_cw[obs_kf, :3, 3]
+    Xc = np.einsum("nij,nj->ni", R, points[obs_pt]) + t
+    z = Xc[:, 2]
+    zs = np.where(np.abs(z) < 1e-9, 1e-9, z)
+    u = K[0] * Xc[:, 0] / zs + K[2]
+    v = K[1] * Xc[:, 1] / zs + K[3]
+    e2 = ((u - obs_uv[:, 0]) ** 2 + (v - obs_uv[:, 1]) ** 2) / obs_sigma ** 2
+    return e2, z
+
+
+def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarray,
+                  K: Tuple[float, float, float, float], huber: float = 2.45, rounds: int = 2,
+                  max_nfev: int = 12) -> Tuple[np.ndarray, np.ndarray]:
+    """Motion-only BA: the pose (world->camera) minimising Huber reprojection error of fixed
+    points X (N, 3) observed at ideal pixels uv (N, 2); returns pose and inlier mask."""
+    fx, fy, cx, cy = K
+    inlier = np.ones(len(X), dtype=bool)
+    T = T0.copy()
+    w_all = 1.0 / sigma
+    for _ in range(rounds):
+        idx = np.flatnonzero(inlier)
+        if len(idx) < 6:
+            break
+        Xi, uvi, wi = X[idx], uv[idx], w_all[idx]
+        R0, t0 = T[:3, :3], T[:3, 3]
+        Pc0 = Xi @ R0.T + t0
+
+        def cam(x):
+            Rx = so3_exp(x[:3])
+            return Pc0 @ Rx.T + x[3:]
+
+        def fun(x):
+            Pc = cam(x)
+            z = np.maximum(Pc[:, 2], 1e-6)
+            ru = (fx * Pc[:, 0] / z + cx - uvi[:, 0]) * wi
+            rv = (fy * Pc[:, 1] / z + cy - uvi[:, 1]) * wi
+            return np.concatenate([ru, rv])
+
+        def jac(x):
+            Pc = cam(x)
+            px, py = Pc[:, 0], Pc[:, 1]
+            z = np.maximum(Pc[:, 2], 1e-6)
+            iz, iz2 = 1.0 / z, 1.0 / (z * z)
+            n = len(Pc)
+            J = np.zeros((2 * n, 6))
+            # d(Pc)/d(w) = -[Pc]x, d(Pc)/dv = I
+            du = np.stack([fx * iz, np.zeros(n), -fx * px * iz2], axis=1) * wi[:, None]
+            dv = np.stack([np.zeros(n), fy * iz, -fy * py * iz2], axis=1) * wi[:, None]
+            for J_rows, d in ((J[:n], du), (J[n:], dv)):
+                # d . (-[P]x) = cross(P, d)  (row vector times -skew(P))
+                J_rows[:, :3] = np.cross(Pc, d)
+                J_rows[:, 3:] = d
+            return J
+
+        res = least_squares(fun, np.zeros(6), jac=jac, loss="huber", f_scale=huber,
+                            method="trf", max_nfev=max_nfev, x_scale=1.0)
+        x = res.x
+        Rx = so3_exp(x[:3])
+        T = np.eye(4)
+        T[:3, :3] = Rx @ R0
+        T[:3, 3] = Rx @ t0 + x[3:]
+        Pc = X @ T[:3, :3].T + T[:3, 3]
+        z = Pc[:, 2]
+        zs = np.where(z > 1e-6, z, 1e-6)
+        e2 = (((fx * Pc[:, 0] / zs + cx - uv[:, 0]) ** 2 + (fy * Pc[:, 1] / zs + cy - uv[:, 1]) ** 2)
+              * w_all ** 2)
+        inlier = (e2 < CHI2_2D) & (z > 0)
+    return T, inlier
+
+
+# ---------------- Sim(3) pose graph ----------------
+
+def sim3_matrix(s: float, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    S = np.eye(4)
+    S[:3, :3] = s * R
+    S[:3, 3] = t
+    return S
+
+
+def sim3_parts(S: np.ndarray) -> Tuple[float, np.ndarray, np.ndarray]:
+    s = float(np.cbrt(np.linalg.det(S[:3, :3])))
+    return s, S[:3, :3] / s, S[:3, 3].copy()
+
+
+def optimise_pose_graph(S_wc: Dict[int, np.ndarray], edges: List[Tuple[int, int, np.ndarray, float]],
+                        fixed: List[int], iterations: int = 20) -> Dict[int, np.ndarray]:
+    """Sim(3) pose graph: nodes camera->world similarity (4x4, scale in the rotation block),
+    edges (i, j, S_ij = S_wc_i^-1 S_wc_j measured, weight). Returns optimised nodes."""
+    gtsam = _gtsam()
+    values = gtsam.Values()
+    graph = gtsam.NonlinearFactorGraph()
+    keys = {k: i for i, k in enumerate(sorted(S_wc))}
+
+    def to_g(S):
+        s, R, t = sim3_parts(S)
+        return gtsam.Similarity3(gtsam.Rot3(R), np.asarray(t, dtype=np.float64), s)
+
+    for k, i in keys.items():
+        values.insert(i, to_g(S_wc[k]))
+    for k in fixed:
+        graph.add(gtsam.NonlinearEqualitySimilarity3(keys[k], to_g(S_wc[k])))
+    for i, j, S_ij, w in edges:
+        noise = gtsam.noiseModel.Isotropic.Sigma(7, 1.0 / np.sqrt(max(w, 1e-6)))
+        graph.add(gtsam.BetweenFactorSimilarity3(keys[i], keys[j], to_g(S_ij), noise))
+    params = gtsam.LevenbergMarquardtParams()
+    params.setMaxIterations(iterations)
+    result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+    out = {}
+    for k, i in keys.items():
+        out[k] = np.asarray(result.atSimilarity3(i).matrix())
+    return out
+
+
+# ---------------- local BA with scipy (sparse Jacobian, Huber) ----------------
+
+def local_ba_scipy(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
+                   obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
+                   K: Tuple[float, float, float, float], huber: float, iterations: int
+                   ) -> Tuple[np.ndarray, np.ndarray, float, float]:
+    """The same problem as :func:`local_ba_problem`, solved by ``scipy.optimize.least_squares``
+    (trust-region reflective, LSMR on the analytic sparse Jacobian, Huber loss)."""
+    from scipy.sparse import csr_matrix
+    fx, fy, cx, cy = K
+    n_kf, n_pt, n_obs = len(T_cw), len(points), len(obs_kf)
+    free = np.flatnonzero(~fixed)
+    pose_col = np.full(n_kf, -1, dtype=np.int64)
+    pose_col[free] = np.arange(len(free)) * 6
+    n_pose_par = 6 * len(free)
+    R0 = T_cw[:, :3, :3]
+    t0 = T_cw[:, :3, 3]
+    w = 1.0 / obs_sigma
+    ok_free = pose_col[obs_kf] >= 0
+
+    def unpack(x):
+        dp = x[:n_pose_par].reshape(-1, 6)
+        R = R0.copy()
+        t = t0.copy()
+        for a, i in enumerate(free.tolist()):
+            Rx = so3_exp(dp[a, :3])
+            R[i] = Rx @ R0[i]
+            t[i] = Rx @ t0[i] + dp[a, 3:]
+        X = x[n_pose_par:].reshape(-1, 3)
+        return R, t, X
+
+    def cam_points(x):
+        R, t, X = unpack(x)
+        Xc = np.einsum("nij,nj->ni", R[obs_kf], X[obs_pt]) + t[obs_kf]
+        return R, t, X, Xc
+
+    def fun(x):
+        _, _, _, Xc = cam_points(x)
+        z = np.where(np.abs(Xc[:, 2]) < 1e-6, 1e-6, Xc[:, 2])
+        ru = (fx * Xc[:, 0] / z + cx - obs_uv[:, 0]) * w
+        rv = (fy * Xc[:, 1] / z + cy - obs_uv[:, 1]) * w
+        return np.concatenate([ru, rv])
+
+    rows_u = np.arange(n_obs)
+    rows_v = rows_u + n_obs
+    pc = pose_col[obs_kf]
+    fr = np.flatnonzero(ok_free)
+    pt_col = n_pose_par + 3 * obs_pt
+    # sparsity pattern: per row 6 pose entries (free poses only) then 3 point entries
+    r_pose = np.concatenate([np.repeat(rows_u[fr], 6), np.repeat(rows_v[fr], 6)])
+    c_pose = np.concatenate([(pc[fr, None] + np.arange(6)).ravel()] * 2)
+    r_pt = np.concatenate([np.repeat(rows_u, 3), np.repeat(rows_v, 3)])
+    c_pt = np.concatenate([(pt_col[:, None] + np.arange(3)).ravel()] * 2)
+    rows = np.concatenate([r_pose, r_pt])
+    cols = np.concatenate([c_pose, c_pt])
+    shape = (2 * n_obs, n_pose_par + 3 * n_pt)
+
+    def jac(x):
+        R, t, X, Xc = cam_points(x)
+        z = np.where(np.abs(Xc[:, 2]) < 1e-6, 1e-6, Xc[:, 2])
+        iz, iz2 = 1.0 / z, 1.0 / (z * z)
+        zero = np.zeros(n_obs)
+        du = np.stack([fx * iz, zero, -fx * Xc[:, 0] * iz2], axis=1) * w[:, None]
+        dv = np.stack([zero, fy * iz, -fy * Xc[:, 1] * iz2], axis=1) * w[:, None]
+        # pose (left perturbation): dXc/dw = -[Xc - v]x ~ -[Xc]x at the current linearisation
+        P = Xc[fr]
+        ju_pose = np.concatenate([np.cross(P, du[fr]), du[fr]], axis=1)
+        jv_pose = np.concatenate([np.cross(P, dv[fr]), dv[fr]], axis=1)
+        Rk = R[obs_kf]
+        ju_pt = np.einsum("ni,nij->nj", du, Rk)
+        jv_pt = np.einsum("ni,nij->nj", dv, Rk)
+        data = np.concatenate([ju_pose.ravel(), jv_pose.ravel(), ju_pt.ravel(), jv_pt.ravel()])
+        return csr_matrix((data, (rows, cols)), shape=shape)
+
+    x0 = np.concatenate([np.zeros(n_pose_par), points.ravel()])
+    r0 = fun(x0)
+    e0 = 0.5 * float(np.sum(r0 ** 2))
+    res = least_squares(fun, x0, jac=jac, loss="huber", f_scale=huber, method="trf",
+                        tr_solver="lsmr", x_scale="jac", max_nfev=iterations + 1,
+                        ftol=1e-4, xtol=1e-6)
+    R, t, X = unpack(res.x)
+    poses = np.tile(np.eye(4), (n_kf, 1, 1))
+    poses[:, :3, :3] = R
+    poses[:, :3, 3] = t
+    e1 = 0.5 * float(np.sum(fun(res.x) ** 2))
+    return poses, X, e0, e1

@@ -1,0 +1,165 @@
+"""Two-view initialisation: homography vs fundamental matrix chosen by ORB-SLAM's score ratio,
+motion hypotheses checked by triangulation (points in front of both cameras, reprojection
+error, parallax), map scaled to a median depth of 1 (or a metric prior)."""
+
+from typing import List, NamedTuple, Optional, Tuple
+
+import cv2
+import numpy as np
+
+from .camera import PinholeCamera
+from .features import Frame, match_knn_ratio
+from .geometry import make_T, parallax_deg, triangulate
+
+
+class InitResult(NamedTuple):
+    T_cw: np.ndarray          # pose of the second frame (the first is the world origin)
+    points: np.ndarray        # (N, 3) world points
+    idx_ref: np.ndarray       # keypoint index in the reference frame
+    idx_cur: np.ndarray       # keypoint index in the current frame
+    model: str                # "homography" or "essential"
+    parallax_deg: float
+
+
+def _score_homography(H: np.ndarray, p1: np.ndarray, p2: np.ndarray, sigma: float = 1.0
+                      ) -> Tuple[float, np.ndarray]:
+    th, gamma = 5.991, 5.991
+    inv_s2 = 1.0 / (sigma * sigma)
+
+    def transfer(M, a, b):
+        ah = np.c_[a, np.ones(len(a))] @ M.T
+        ah = ah[:, :2] / ah[:, 2:3]
+        return np.sum((ah - b) ** 2, axis=1) * inv_s2
+
+    d21 = transfer(H, p1, p2)
+    d12 = transfer(np.linalg.inv(H), p2, p1)
+    ok = (d21 < th) & (d12 < th)
+    score = np.where(d21 < th, gamma - d21, 0).sum() + np.where(d12 < th, gamma - d12, 0).sum()
+    return float(score), ok
+
+
+def _score_fundamental(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, sigma: float = 1.0
+                       ) -> Tuple[float, np.ndarray]:
+    th, gamma = 3.841, 5.991
+    inv_s2 = 1.0 / (sigma * sigma)
+    h1 = np.c_[p1, np.ones(len(p1))]
+    h2 = np.c_[p2, np.ones(len(p2))]
+    l2 = h1 @ F.T  # lines in image 2
+    l1 = h2 @ F    # lines in image 1
+    d2 = np.sum(l2 * h2, axis=1) ** 2 / (l2[:, 0] ** 2 + l2[:, 1] ** 2 + 1e-12) * inv_s2
+    d1 = np.sum(l1 * h1, axis=1) ** 2 / (l1[:, 0] ** 2 + l1[:, 1] ** 2 + 1e-12) * inv_s2
+    ok = (d1 < th) & (d2 < th)
+    score = np.where(d2 < th, gamma - d2, 0).sum() + np.where(d1 < th, gamma - d1, 0).sum()
+    return float(score), ok
+
+
+def check_motion(R: np.ndarray, t: np.ndarray, K: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                 max_err2: float = 4.0) -> Tuple[np.ndarray, np.ndarray, float]:
+    """Triangulate with [I|0], [R|t]: points, mask of good ones, median parallax (deg)."""
+    Ki = np.linalg.inv(K)
+    n1 = (np.c_[p1, np.ones(len(p1))] @ Ki.T)[:, :2]
+    n2 = (np.c_[p2, np.ones(len(p2))] @ Ki.T)[:, :2]
+    X = triangulate(np.c_[np.eye(3), np.zeros(3)], np.c_[R, t], n1, n2)
+    finite = np.all(np.isfinite(X), axis=1)
+    X = np.where(finite[:, None], X, 0.0)
+    z1 = X[:, 2]
+    X2 = X @ R.T + t
+    z2 = X2[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u1 = (X @ K.T)[:, :2] / z1[:, None]
+        u2 = (X2 @ K.T)[:, :2] / z2[:, None]
+        e1 = np.sum((u1 - p1) ** 2, axis=1)
+        e2 = np.sum((u2 - p2) ** 2, axis=1)
+    c2 = -R.T @ t
+    par = parallax_deg(X, np.zeros(3), c2)
+    good = finite & (z1 > 0) & (z2 > 0) & (e1 < max_err2) & (e2 < max_err2)
+    # points with tiny parallax are kept out (depth unknown), as ORB-SLAM does
+    good_par = good & (par > 0.1)
+    med = float(np.median(par[good_par])) if np.any(good_par) else 0.0
+    return X, good_par, med
+
+
+class Initialiser:
+    def __init__(self, camera: PinholeCamera, params) -> None:
+        self.camera = camera
+        self.p = params
+        self.reference = None  # type: Optional[Frame]
+        self.last_model = ""
+
+    def reset(self) -> None:
+        self.reference = None
+
+    def try_initialise(self, frame: Frame) -> Optional[InitResult]:
+        p = self.p
+        if len(frame) < p.init_min_matches:
+            return None
+        if self.reference is None or frame.index - self.reference.index > p.init_max_reference_age:
+            self.reference = frame
+            return None
+        ref = self.reference
+        pairs = match_knn_ratio(ref.desc, frame.desc, 0.9, p.match_max_hamming, mutual=True)
+        if len(pairs) < p.init_min_matches:
+            if len(pairs) < p.init_min_matches // 2:
+                self.reference = frame
+            return None
+        p1 = ref.uv[pairs[:, 0]]
+        p2 = frame.uv[pairs[:, 1]]
+        res = self._reconstruct(p1, p2)
+        if res is None:
+            return None
+        R, t, X, good, par, model = res
+        X = X[good]
+        depth_med = float(np.median(X[:, 2]))
+        if depth_med <= 0:
+            return None
+        target = p.metric_depth_prior if p.metric_depth_prior else 1.0
+        scale = target / depth_med
+        T = make_T(R, t * scale)
+        self.last_model = model
+        return InitResult(T, X * scale, pairs[good, 0], pairs[good, 1], model, par)
+
+    def _reconstruct(self, p1: np.ndarray, p2: np.ndarray):
+        p = self.p
+        K = self.camera.K
+        H, _ = cv2.findHomography(p1, p2, cv2.RANSAC, 2.0, maxIters=500, confidence=0.99)
+        F, _ = cv2.findFundamentalMat(p1, p2, cv2.FM_RANSAC, 1.0, 0.99, 500)
+        if F is not None and F.shape != (3, 3):
+            F = F[:3]
+        s_h, ok_h = _score_homography(H, p1, p2) if H is not None else (0.0, None)
+        s_f, ok_f = _score_fundamental(F, p1, p2) if F is not None else (0.0, None)
+        if s_h + s_f <= 0:
+            return None
+        r_h = s_h / (s_h + s_f)
+        hyps = []  # type: List[Tuple[np.ndarray, np.ndarray]]
+        if r_h > p.init_homography_ratio and H is not None:
+            model, inl = "homography", ok_h
+            n, Rs, ts, _ = cv2.decomposeHomographyMat(H, K)
+            hyps = [(Rs[i], ts[i].ravel()) for i in range(n)]
+        elif F is not None:
+            model, inl = "essential", ok_f
+            E = K.T @ F @ K
+            R1, R2, tt = cv2.decomposeEssentialMat(E)
+            tt = tt.ravel()
+            hyps = [(R1, tt), (R1, -tt), (R2, tt), (R2, -tt)]
+        else:
+            return None
+        if inl is None or inl.sum() < p.init_min_points:
+            return None
+        q1, q2 = p1[inl], p2[inl]
+        results = []
+        for R, t in hyps:
+            t = t / (np.linalg.norm(t) + 1e-12)
+            X, good, par = check_motion(R, t, K, q1, q2)
+            results.append((int(good.sum()), R, t, X, good, par))
+        results.sort(key=lambda r: -r[0])
+        best = results[0]
+        second = results[1][0] if len(results) > 1 else 0
+        if best[0] < p.init_min_points or second > 0.75 * best[0]:
+            return None
+        if best[5] < p.init_min_parallax_deg:
+            return None
+        full_good = np.zeros(len(p1), dtype=bool)
+        full_good[np.flatnonzero(inl)[best[4]]] = True
+        X_full = np.zeros((len(p1), 3))
+        X_full[inl] = best[3]
+        return best[1], best[2], X_full, full_good, best[5], model

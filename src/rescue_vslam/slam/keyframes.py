@@ -1,0 +1,63 @@
+"""When to make a keyframe: translation (relative to the scene's median depth) or rotation
+since the last keyframe above a threshold, too few of the reference keyframe's points still
+tracked, or too many frames since the last keyframe."""
+
+from typing import Optional
+
+import numpy as np
+
+from .features import Frame
+from .geometry import camera_centre, rotation_angle_deg
+from .map import KeyFrame, Map
+
+
+def median_depth(kf: KeyFrame, mp: Map) -> float:
+    pids = kf.valid_points()
+    pids = pids[mp.alive[pids]]
+    if len(pids) == 0:
+        return 1.0
+    z = mp.pos[pids] @ kf.T_cw[2, :3] + kf.T_cw[2, 3]
+    z = z[z > 0]
+    return float(np.median(z)) if len(z) else 1.0
+
+
+class KeyframePolicy:
+    def __init__(self, params) -> None:
+        self.p = params
+        self.last_depth = 1.0
+
+    def on_new_keyframe(self, kf: KeyFrame, mp: Map) -> None:
+        self.last_depth = median_depth(kf, mp)
+
+    def reasons(self, frame: Frame, last_kf: KeyFrame, reference: Optional[KeyFrame], mp: Map,
+                n_tracked: int, mapper_idle: bool, queued: int = 0) -> list:
+        """Why ``frame`` should become a keyframe (empty list: it should not)."""
+        p = self.p
+        out = []
+        T_rel = frame.T_cw @ np.linalg.inv(last_kf.T_cw)
+        trans = float(np.linalg.norm(camera_centre(frame.T_cw) - camera_centre(last_kf.T_cw)))
+        if trans > p.kf_max_translation * max(self.last_depth, 1e-6):
+            out.append("translation")
+        if rotation_angle_deg(T_rel[:3, :3]) > p.kf_max_rotation_deg:
+            out.append("rotation")
+        if reference is not None:
+            pids = reference.valid_points()
+            pids = pids[mp.alive[pids]]
+            n_ref = int(sum(1 for pid in pids if len(mp.obs[pid]) >= 2)) if len(pids) < 4000 else len(pids)
+            if n_ref > 0 and n_tracked < p.kf_min_tracked_ratio * n_ref:
+                out.append("tracked_ratio")
+        if frame.index - last_kf.frame_index >= p.kf_max_frames:
+            out.append("max_frames")
+        if not out:
+            return out
+        if frame.index - last_kf.frame_index < 1:
+            return []
+        if not mapper_idle and frame.index - last_kf.frame_index < p.kf_max_frames:
+            # local mapping is busy: queue at most two keyframes (it skips BA for all but the
+            # newest), or wait for it unless tracking is getting weak
+            weak = n_tracked < 4 * p.min_tracked_points
+            if weak:
+                return out  # the system then waits for local mapping rather than get lost
+            if queued >= 2 or ("tracked_ratio" not in out and "rotation" not in out):
+                return []
+        return out

@@ -1,0 +1,195 @@
+"""The map: keyframes (features, pose, BoW) and map points (position, descriptor,
+observations), stored as growable arrays so tracking can project them vectorised."""
+
+import threading
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .features import Frame
+from .geometry import camera_centre, inv_T
+
+
+class KeyFrame:
+    def __init__(self, kf_id: int, frame: Frame, T_cw: np.ndarray) -> None:
+        self.id = kf_id
+        self.frame_index = frame.index
+        self.timestamp = frame.timestamp
+        self.uv = frame.uv
+        self.octave = frame.octave
+        self.desc = frame.desc
+        self.scale_factor = frame.scale_factor
+        self.point_ids = frame.point_ids.copy()
+        self.T_cw = T_cw.copy()
+        self.bad = False
+        self.parent = None  # type: Optional[int]
+        self.T_rel_parent = None  # type: Optional[np.ndarray]  # T_cw(self) @ inv(T_cw(parent))
+        self.bow = {}  # type: Dict[int, float]
+        self.words = None  # type: Optional[np.ndarray]
+        self.loop_edges = set()  # type: set
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return self.scale_factor ** self.octave
+
+    @property
+    def centre(self) -> np.ndarray:
+        return camera_centre(self.T_cw)
+
+    def valid_points(self) -> np.ndarray:
+        return self.point_ids[self.point_ids >= 0]
+
+
+class Map:
+    def __init__(self, capacity: int = 8192, scale_factor: float = 1.2, n_levels: int = 8
+                 ) -> None:
+        self.scale_factor = scale_factor
+        self.n_levels = n_levels
+        self.lock = threading.RLock()
+        self.keyframes = {}  # type: Dict[int, KeyFrame]
+        self.pos = np.zeros((capacity, 3))
+        self.desc = np.zeros((capacity, 32), dtype=np.uint8)
+        self.alive = np.zeros(capacity, dtype=bool)
+        self.octave = np.zeros(capacity, dtype=np.int64)
+        self.visible = np.zeros(capacity, dtype=np.int64)
+        self.found = np.zeros(capacity, dtype=np.int64)
+        self.first_kf = np.zeros(capacity, dtype=np.int64)
+        self.ref_kf = np.zeros(capacity, dtype=np.int64)
+        self.dmax = np.full(capacity, np.inf)  # scale-invariance range (ORB-SLAM's max distance)
+        self.obs = []  # type: List[Dict[int, int]]
+        self.n_points = 0
+        self.next_kf_id = 0
+        self.loops = []  # type: List[tuple]
+        self.correction_version = 0
+
+    # ---- points ----
+    def _grow(self, need: int) -> None:
+        cap = len(self.pos)
+        if need <= cap:
+            return
+        new = max(need, cap * 2)
+        for name in ("pos", "desc", "alive", "octave", "visible", "found", "first_kf", "ref_kf",
+                     "dmax"):
+            old = getattr(self, name)
+            arr = np.zeros((new,) + old.shape[1:], dtype=old.dtype)
+            arr[:cap] = old
+            setattr(self, name, arr)
+
+    def add_points(self, pos: np.ndarray, desc: np.ndarray, octave: np.ndarray, kf_id: int,
+                   centre: Optional[np.ndarray] = None) -> np.ndarray:
+        n = len(pos)
+        start = self.n_points
+        self._grow(start + n)
+        ids = np.arange(start, start + n)
+        self.pos[ids] = pos
+        self.desc[ids] = desc
+        self.octave[ids] = octave
+        self.alive[ids] = True
+        self.visible[ids] = 1
+        self.found[ids] = 1
+        self.first_kf[ids] = kf_id
+        self.ref_kf[ids] = kf_id
+        if centre is not None:
+            dist = np.linalg.norm(pos - centre, axis=1)
+            self.dmax[ids] = dist * self.scale_factor ** np.asarray(octave, dtype=np.float64)
+        else:
+            self.dmax[ids] = np.inf
+        self.obs.extend({} for _ in range(n))
+        self.n_points = start + n
+        return ids
+
+    def add_observation(self, pid: int, kf: KeyFrame, idx: int) -> None:
+        self.obs[pid][kf.id] = idx
+        kf.point_ids[idx] = pid
+
+    def erase_observation(self, pid: int, kf: KeyFrame) -> None:
+        idx = self.obs[pid].pop(kf.id, None)
+        if idx is not None and kf.point_ids[idx] == pid:
+            kf.point_ids[idx] = -1
+        if self.alive[pid] and len(self.obs[pid]) < 2:
+            self.erase_point(pid)
+        elif self.alive[pid] and self.ref_kf[pid] == kf.id and self.obs[pid]:
+            self.ref_kf[pid] = next(iter(self.obs[pid]))
+
+    def erase_point(self, pid: int) -> None:
+        if not self.alive[pid]:
+            return
+        self.alive[pid] = False
+        for kf_id, idx in list(self.obs[pid].items()):
+            kf = self.keyframes.get(kf_id)
+            if kf is not None and kf.point_ids[idx] == pid:
+                kf.point_ids[idx] = -1
+        self.obs[pid] = {}
+
+    def replace_point(self, old: int, new: int) -> None:
+        """Fuse: every observation of ``old`` becomes one of ``new``."""
+        if old == new or not self.alive[old] or not self.alive[new]:
+            return
+        for kf_id, idx in list(self.obs[old].items()):
+            kf = self.keyframes.get(kf_id)
+            if kf is None:
+                continue
+            if kf_id in self.obs[new]:
+                kf.point_ids[idx] = -1
+            else:
+                self.obs[new][kf_id] = idx
+                kf.point_ids[idx] = new
+        self.visible[new] += self.visible[old]
+        self.found[new] += self.found[old]
+        self.obs[old] = {}
+        self.alive[old] = False
+
+    def n_alive(self) -> int:
+        return int(np.count_nonzero(self.alive[: self.n_points]))
+
+    def alive_positions(self) -> np.ndarray:
+        return self.pos[: self.n_points][self.alive[: self.n_points]].copy()
+
+    # ---- keyframes ----
+    def add_keyframe(self, frame: Frame, T_cw: np.ndarray) -> KeyFrame:
+        kf = KeyFrame(self.next_kf_id, frame, T_cw)
+        self.next_kf_id += 1
+        self.keyframes[kf.id] = kf
+        return kf
+
+    def good_keyframes(self) -> List[KeyFrame]:
+        return [kf for kf in self.keyframes.values() if not kf.bad]
+
+    def covisibility(self, kf: KeyFrame, min_shared: int = 1) -> Dict[int, int]:
+        """Other good keyframes and how many map points they share with ``kf``."""
+        counts = {}  # type: Dict[int, int]
+        for pid in kf.valid_points():
+            for other in self.obs[pid]:
+                if other != kf.id:
+                    counts[other] = counts.get(other, 0) + 1
+        return {k: c for k, c in counts.items()
+                if c >= min_shared and k in self.keyframes and not self.keyframes[k].bad}
+
+    def best_covisible(self, kf: KeyFrame, n: int, min_shared: int = 15) -> List[KeyFrame]:
+        cov = self.covisibility(kf, min_shared)
+        if not cov:
+            cov = self.covisibility(kf, 1)
+        ids = sorted(cov, key=lambda k: (-cov[k], -k))[:n]
+        return [self.keyframes[k] for k in ids]
+
+    def set_bad(self, kf: KeyFrame, parent: KeyFrame) -> None:
+        kf.bad = True
+        kf.parent = parent.id
+        kf.T_rel_parent = kf.T_cw @ inv_T(parent.T_cw)
+        for idx in np.flatnonzero(kf.point_ids >= 0):
+            pid = int(kf.point_ids[idx])
+            self.erase_observation(pid, kf)
+        for other in self.keyframes.values():
+            if other.parent == kf.id and not other.bad:
+                other.parent = parent.id
+
+    def resolved_pose(self, kf_id: int) -> np.ndarray:
+        """T_cw of a keyframe, through the parents of culled ones."""
+        rel = np.eye(4)
+        kf = self.keyframes[kf_id]
+        guard = 0
+        while kf.bad and kf.parent is not None and guard < 10000:
+            rel = rel @ kf.T_rel_parent
+            kf = self.keyframes[kf.parent]
+            guard += 1
+        return rel @ kf.T_cw

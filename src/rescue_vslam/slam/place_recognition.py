@@ -1,0 +1,154 @@
+"""Bag of binary words: a vocabulary of ORB words (k-majority clustering), tf-idf BoW vectors,
+and a keyframe database with an inverted file, so a query only scores the keyframes that
+share words with it instead of scanning every keyframe."""
+
+import os
+from typing import Dict, Iterable, List, Optional, Tuple
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+
+DEFAULT_VOCABULARY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data",
+                                  "orb_vocabulary.npz")
+
+
+class Vocabulary:
+    """Flat vocabulary: words (K, 32) uint8 and idf weights (K,)."""
+
+    def __init__(self, words: np.ndarray, idf: np.ndarray) -> None:
+        self.words = np.ascontiguousarray(words, dtype=np.uint8)
+        self.idf = np.asarray(idf, dtype=np.float64)
+        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
+
+    def __len__(self) -> int:
+        return len(self.words)
+
+    def assign(self, desc: np.ndarray) -> np.ndarray:
+        """Word id of each descriptor (nearest word by Hamming distance)."""
+        if len(desc) == 0:
+            return np.zeros(0, dtype=np.int64)
+        matches = self._matcher.match(desc, self.words)
+        out = np.empty(len(desc), dtype=np.int64)
+        for m in matches:
+            out[m.queryIdx] = m.trainIdx
+        return out
+
+    def bow(self, desc: np.ndarray) -> Tuple[Dict[int, float], np.ndarray]:
+        """L1-normalised tf-idf vector {word: weight} and the word of each descriptor."""
+        words = self.assign(desc)
+        if len(words) == 0:
+            return {}, words
+        counts = np.bincount(words, minlength=len(self.words)).astype(np.float64)
+        nz = np.flatnonzero(counts)
+        w = counts[nz] / len(words) * self.idf[nz]
+        total = w.sum()
+        if total <= 0:
+            return {}, words
+        w /= total
+        return dict(zip(nz.tolist(), w.tolist())), words
+
+    @staticmethod
+    def score(a: Dict[int, float], b: Dict[int, float]) -> float:
+        """DBoW2's L1 score: 1 - |a - b|_1 / 2, in [0, 1]."""
+        if len(a) > len(b):
+            a, b = b, a
+        s = 0.0
+        for w, va in a.items():
+            vb = b.get(w)
+            if vb is not None:
+                s += abs(va) + abs(vb) - abs(va - vb)
+        return s / 2.0
+
+    def save(self, path: str) -> None:
+        tmp = path + ".tmp.npz"
+        np.savez_compressed(tmp, words=self.words, idf=self.idf)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: Optional[str] = None) -> "Vocabulary":
+        path = path or DEFAULT_VOCABULARY
+        if not os.path.isfile(path):
+            raise InputError("vocabulary file not found: %s" % path)
+        try:
+            data = np.load(path)
+            words, idf = data["words"], data["idf"]
+        except (OSError, KeyError, ValueError) as exc:
+            raise InputError("vocabulary file unreadable: %s (%s)" % (path, exc))
+        if words.ndim != 2 or words.shape[1] != 32 or len(idf) != len(words):
+            raise InputError("vocabulary file %s: needs words (K, 32) and idf (K,)" % path)
+        return cls(words, idf)
+
+
+def train_vocabulary(descriptor_sets: List[np.ndarray], k: int = 1000, iterations: int = 8,
+                     seed: int = 0) -> Vocabulary:
+    """k-majority clustering of binary descriptors (k-means with Hamming distance and bitwise
+    majority as the centre); idf from the images the descriptor sets came from."""
+    rng = np.random.default_rng(seed)
+    all_desc = np.concatenate(descriptor_sets, axis=0)
+    k = min(k, len(all_desc))
+    centres = all_desc[rng.choice(len(all_desc), k, replace=False)].copy()
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+    bits = np.unpackbits(all_desc, axis=1)
+    for _ in range(iterations):
+        assign = np.array([m.trainIdx for m in bf.match(all_desc, centres)])
+        sums = np.zeros((k, 256), dtype=np.int64)
+        np.add.at(sums, assign, bits)
+        counts = np.bincount(assign, minlength=k)
+        empty = counts == 0
+        maj = (sums * 2 > counts[:, None]).astype(np.uint8)
+        new = np.packbits(maj, axis=1)
+        new[empty] = all_desc[rng.choice(len(all_desc), int(empty.sum()), replace=False)]
+        centres = new
+    vocab = Vocabulary(centres, np.ones(k))
+    df = np.zeros(k)
+    for d in descriptor_sets:
+        df[np.unique(vocab.assign(d))] += 1
+    vocab.idf = np.log(len(descriptor_sets) / np.maximum(df, 1.0)) + 1e-3
+    return vocab
+
+
+class KeyframeDatabase:
+    """Inverted file: word -> keyframes holding it."""
+
+    def __init__(self, vocabulary: Vocabulary) -> None:
+        self.vocabulary = vocabulary
+        self.inverted = {}  # type: Dict[int, set]
+        self.vectors = {}  # type: Dict[int, Dict[int, float]]
+        self.last_query_scored = 0
+
+    def add(self, kf_id: int, bow: Dict[int, float]) -> None:
+        self.vectors[kf_id] = bow
+        for w in bow:
+            self.inverted.setdefault(w, set()).add(kf_id)
+
+    def erase(self, kf_id: int) -> None:
+        bow = self.vectors.pop(kf_id, None)
+        if bow:
+            for w in bow:
+                self.inverted.get(w, set()).discard(kf_id)
+
+    def __len__(self) -> int:
+        return len(self.vectors)
+
+    def query(self, bow: Dict[int, float], exclude: Iterable[int] = (), min_score: float = 0.0,
+              max_results: int = 10) -> List[Tuple[int, float]]:
+        """Keyframes sharing words with ``bow``, best first, as (kf_id, score)."""
+        exclude = set(exclude)
+        shared = {}  # type: Dict[int, int]
+        for w in bow:
+            for kf_id in self.inverted.get(w, ()):
+                if kf_id not in exclude:
+                    shared[kf_id] = shared.get(kf_id, 0) + 1
+        if not shared:
+            self.last_query_scored = 0
+            return []
+        # like DBoW2: only score keyframes with at least 80 % of the best word overlap
+        best = max(shared.values())
+        cand = [k for k, c in shared.items() if c >= 0.8 * best]
+        self.last_query_scored = len(cand)
+        scored = [(k, Vocabulary.score(bow, self.vectors[k])) for k in cand]
+        scored = [ks for ks in scored if ks[1] >= min_score]
+        scored.sort(key=lambda ks: (-ks[1], ks[0]))
+        return scored[:max_results]

@@ -1,0 +1,100 @@
+"""``run_slam``: a whole sequence through the SLAM system, evaluation against ground truth
+when given, and the output files (TUM trajectories, PLY map, top-view plot) written
+atomically once everything has succeeded."""
+
+import os
+import time
+from typing import Any, Dict, Mapping, Optional
+
+import numpy as np
+
+from ..errors import InputError
+from .camera import load_calibration, scale_for_size
+from .evaluation import evaluate_against_kitti, read_kitti_poses
+from .export import atomic_write, ply_text, tum_text
+from .params import load_params
+from .place_recognition import Vocabulary
+from .plot import plot_top_view
+from .sources import FrameSource
+from .system import SlamSystem
+
+
+def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
+             max_frames: Optional[int] = None, fps: Optional[float] = None,
+             gt: Optional[str] = None, config: Optional[str] = None,
+             overrides: Optional[Mapping[str, Any]] = None, seed: int = 0,
+             keep_system: bool = False) -> Dict[str, Any]:
+    """Run SLAM on ``source``; returns a summary dict (and writes the files when ``out_dir``)."""
+    params = load_params(config, overrides)
+    camera = load_calibration(calib)
+    frames = FrameSource(source, max_frames)
+    camera = scale_for_size(camera, frames.size)
+    if fps is not None and not fps > 0:
+        raise InputError("--fps must be > 0, got %r" % fps)
+    fps = fps or frames.default_fps()
+    gt_poses = read_kitti_poses(gt) if gt else None
+    vocab = Vocabulary.load(params.vocabulary)
+    if out_dir:
+        if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+            raise InputError("output path is not a folder: %s" % out_dir)
+    t_setup = time.perf_counter()
+    system = SlamSystem(camera, params, vocab, seed)
+    t_start = time.perf_counter()
+    n = 0
+    try:
+        for i, img in frames.frames():
+            system.process(img, i / fps)
+            n += 1
+        t_loop = time.perf_counter()
+        system.finish()
+    finally:
+        system.close()
+    t_end = time.perf_counter()
+    traj = system.trajectory()
+    kfs = system.keyframe_trajectory()
+    pts = system.map_points()
+    loop_s = t_loop - t_start
+    summary = {
+        "frames": n, "frames_with_pose": len(traj),
+        "pose_ratio": len(traj) / n if n else 0.0,
+        "keyframes": len(kfs), "points": int(len(pts)), "loops": system.n_loops,
+        "fps": n / loop_s if loop_s > 0 else 0.0,
+        "fps_including_drain": n / (t_end - t_start) if t_end > t_start else 0.0,
+        "startup_s": t_start - t_setup, "run_s": loop_s, "drain_s": t_end - t_loop,
+        "init_frame": system.init_frame, "relocalisations": list(system.relocalisations),
+        "loop_pairs": list(system.map.loops), "stages": system.timers.as_dict(),
+        "states": list(system.states), "threaded": params.threaded,
+    }
+    ev = None
+    if gt_poses is not None:
+        ev = evaluate_against_kitti(traj, gt_poses, fps)
+        summary["ate"] = ev["ate_rmse"] if ev else float("nan")
+        summary["evaluation"] = ev
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+        est = np.array([T[:3, 3] for _, _, T in traj]).reshape(-1, 3)
+        kxyz = np.array([T[:3, 3] for _, _, T in kfs]).reshape(-1, 3)
+        gt_xyz = None
+        if gt_poses is not None and ev is not None:
+            idx = [i for i, _, _ in traj if i < len(gt_poses)]
+            from .evaluation import ate
+            res = ate(est[: len(idx)], gt_poses[idx, :3, 3])
+            est = res.scale * est @ res.R.T + res.t
+            kxyz = res.scale * kxyz @ res.R.T + res.t
+            gt_xyz = gt_poses[: n, :3, 3]
+        atomic_write(os.path.join(out_dir, "trajectory_tum.txt"), tum_text(traj))
+        atomic_write(os.path.join(out_dir, "keyframes_tum.txt"), tum_text(kfs))
+        atomic_write(os.path.join(out_dir, "map_points.ply"), ply_text(pts))
+        plot_top_view(os.path.join(out_dir, "trajectory.png"), est, gt_xyz, kxyz)
+    if keep_system:
+        summary["system"] = system
+    return summary
+
+
+def summary_line(summary: Mapping[str, Any]) -> str:
+    line = ("frames=%d keyframes=%d points=%d loops=%d fps=%.1f pose=%.0f%%"
+            % (summary["frames"], summary["keyframes"], summary["points"], summary["loops"],
+               summary["fps"], 100.0 * summary["pose_ratio"]))
+    if "ate" in summary:
+        line += " ate=%.4f" % summary["ate"]
+    return line

@@ -1,0 +1,280 @@
+"""The SLAM system: tracking in the caller's thread; local mapping and loop closing in a
+background thread, with bundle adjustment in a worker process (GTSAM holds the GIL while it
+optimises, so a thread alone would stall tracking). ``threaded: false`` runs everything in
+the caller's thread, step by step, for deterministic tests."""
+
+import queue
+import threading
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from .ba_worker import BaWorker
+from .bundle_adjustment import local_ba_problem
+from .camera import PinholeCamera
+from .features import Frame, OrbExtractor
+from .geometry import inv_T
+from .initialisation import Initialiser
+from .keyframes import KeyframePolicy, median_depth
+from .local_mapping import LocalMapper
+from .loop_closure import LoopCloser
+from .map import KeyFrame, Map
+from .place_recognition import KeyframeDatabase, Vocabulary
+from .timing import StageTimers
+from .tracking import Tracker, TrackingState
+
+
+class SlamSystem:
+    def __init__(self, camera: PinholeCamera, params, vocabulary: Optional[Vocabulary] = None,
+                 seed: int = 0) -> None:
+        self.camera = camera
+        self.p = params
+        self.timers = StageTimers()
+        self.map = Map(scale_factor=params.orb_scale_factor, n_levels=params.orb_levels)
+        self.extractor = OrbExtractor(params.orb_features, params.orb_scale_factor,
+                                      params.orb_levels, params.orb_fast_threshold,
+                                      params.grid_cell_px)
+        self.vocabulary = vocabulary if vocabulary is not None else Vocabulary.load(params.vocabulary)
+        self.database = KeyframeDatabase(self.vocabulary)
+        self.initialiser = Initialiser(camera, params)
+        self.tracker = Tracker(camera, self.map, params, self.timers)
+        self.policy = KeyframePolicy(params)
+        self.executor = None  # type: Optional[BaWorker]
+        ba_runner = None
+        if params.threaded:
+            self.executor = BaWorker()
+            ba_runner = self.executor
+        self.mapper = LocalMapper(camera, self.map, params, self.timers, self.vocabulary,
+                                  self.database, ba_runner)
+        self.loop_closer = LoopCloser(camera, self.map, params, self.timers, self.vocabulary,
+                                      self.database, seed) if params.loop_closure else None
+        self.state = TrackingState.INITIALISING
+        self.last_kf = None  # type: Optional[KeyFrame]
+        self.frames = []  # type: List[Tuple[int, float, int, np.ndarray]]
+        self.states = []  # type: List[str]
+        self.init_frame = None  # type: Optional[int]
+        self.relocalisations = []  # type: List[int]
+        self.n_frames = 0
+        self._queue = queue.Queue()  # type: queue.Queue
+        self._busy = threading.Event()
+        self._thread = None  # type: Optional[threading.Thread]
+        self._error = None  # type: Optional[BaseException]
+        self._version = 0
+        self._must_wait = False
+        if params.threaded:
+            self._thread = threading.Thread(target=self._mapping_loop, name="local-mapping",
+                                            daemon=True)
+            self._thread.start()
+
+    # ---- background work ----
+    def _mapping_step(self, kf: KeyFrame) -> None:
+        # like ORB-SLAM: bundle adjustment only once no newer keyframe waits
+        self.mapper.process(kf, run_ba=self._queue.empty())
+        if self.loop_closer is not None:
+            self.loop_closer.process(kf)
+
+    def _mapping_loop(self) -> None:
+        while True:
+            kf = self._queue.get()
+            if kf is None:
+                return
+            self._busy.set()
+            try:
+                self._mapping_step(kf)
+            except BaseException as exc:  # surfaced by finish()
+                self._error = exc
+            finally:
+                self._busy.clear()
+                self._queue.task_done()
+
+    def mapper_idle(self) -> bool:
+        return self._queue.empty() and not self._busy.is_set()
+
+    def mapper_queue(self) -> int:
+        return self._queue.qsize()
+
+    # ---- per frame ----
+    def process(self, image: np.ndarray, timestamp: float) -> Optional[np.ndarray]:
+        """Track one image; the camera-to-world pose (4x4) or None."""
+        if self._error is not None:
+            raise self._error
+        index = self.n_frames
+        self.n_frames += 1
+        with self.timers.time("features"):
+            frame = self.extractor.extract(image, self.camera, index, timestamp)
+        ok = False
+        if self.state == TrackingState.INITIALISING:
+            ok = self._initialise(frame)
+        else:
+            with self.map.lock:
+                self._rebase_after_correction()
+                if self.state == TrackingState.TRACKING:
+                    ok = self.tracker.track(frame)
+                if not ok:
+                    ok = self._relocalise(frame)
+                    if ok:
+                        self.relocalisations.append(index)
+                self.state = TrackingState.TRACKING if ok else TrackingState.LOST
+                if ok:
+                    self._record(frame)
+                    self._maybe_keyframe(frame)
+        if self._must_wait:
+            # the map is about to run out under tracking: let local mapping catch up (outside
+            # the map lock) instead of losing track; costs frame rate only when needed
+            self._must_wait = False
+            with self.timers.time("wait_for_mapping"):
+                self._queue.join()
+        if self.state != TrackingState.INITIALISING:
+            self.tracker.update_motion(frame)
+        self.states.append(self.state.value)
+        return inv_T(frame.T_cw) if ok and frame.T_cw is not None else None
+
+    def _record(self, frame: Frame) -> None:
+        ref = self.tracker.reference or self.last_kf
+        frame.ref_kf = ref.id
+        frame.T_rel = frame.T_cw @ inv_T(ref.T_cw)
+        self.frames.append((frame.index, frame.timestamp, ref.id, frame.T_rel))
+
+    def _rebase_after_correction(self) -> None:
+        if self.map.correction_version == self._version:
+            return
+        self._version = self.map.correction_version
+        last = self.tracker.last_frame
+        if last is not None and last.T_cw is not None and hasattr(last, "ref_kf"):
+            last.T_cw = last.T_rel @ self.map.resolved_pose(last.ref_kf)
+
+    def _relocalise(self, frame: Frame) -> bool:
+        if len(frame) < 20:
+            return False
+        bow, _ = self.vocabulary.bow(frame.desc)
+        cands = [self.map.keyframes[k] for k, _ in self.database.query(bow, max_results=5)]
+        cands = [k for k in cands if not k.bad]
+        if self.last_kf is not None and not self.last_kf.bad and self.last_kf not in cands:
+            cands.append(self.last_kf)
+        return self.tracker.relocalise(frame, cands)
+
+    def _initialise(self, frame: Frame) -> bool:
+        res = self.initialiser.try_initialise(frame)
+        if res is None:
+            return False
+        ref = self.initialiser.reference
+        mp = self.map
+        with mp.lock:
+            ref.T_cw = np.eye(4)
+            frame.T_cw = res.T_cw
+            kf0 = mp.add_keyframe(ref, ref.T_cw)
+            kf1 = mp.add_keyframe(frame, frame.T_cw)
+            ids = mp.add_points(res.points, frame.desc[res.idx_cur], frame.octave[res.idx_cur],
+                                kf1.id, kf1.centre)
+            mp.first_kf[ids] = kf0.id
+            for pid, a, b in zip(ids.tolist(), res.idx_ref.tolist(), res.idx_cur.tolist()):
+                mp.add_observation(pid, kf0, a)
+                mp.add_observation(pid, kf1, b)
+            for kf in (kf0, kf1):
+                kf.bow, kf.words = self.vocabulary.bow(kf.desc)
+        # a full BA of the two views (in this thread: nothing else runs yet)
+        self.mapper.ba_runner, runner = (lambda *a: local_ba_problem(*a)), self.mapper.ba_runner
+        try:
+            self.mapper.local_ba(kf1, all_keyframes=True, iterations=20)
+        finally:
+            self.mapper.ba_runner = runner
+        with mp.lock:
+            alive = [k for k in kf1.valid_points() if mp.alive[k]]
+            if len(alive) < self.p.init_min_points // 2:
+                mp.keyframes.clear()
+                mp.alive[:] = False
+                self.initialiser.reset()
+                return False
+            depth = median_depth(kf0, mp)
+            target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
+            s = target / depth
+            n = mp.n_points
+            mp.pos[:n] *= s
+            mp.dmax[:n] *= s
+            kf1.T_cw[:3, 3] *= s
+            frame.T_cw = kf1.T_cw.copy()
+            frame.point_ids = kf1.point_ids.copy()
+            self.database.add(kf0.id, kf0.bow)
+            self.database.add(kf1.id, kf1.bow)
+            self.mapper.recent_points.append(ids)
+            self.tracker.last_frame = frame
+            self.tracker.reference = kf1
+            self.tracker.velocity = None
+            self.last_kf = kf1
+            self.policy.on_new_keyframe(kf1, mp)
+            self.state = TrackingState.TRACKING
+            self.init_frame = frame.index
+            ref.ref_kf, ref.T_rel = kf0.id, np.eye(4)
+            self.frames.append((ref.index, ref.timestamp, kf0.id, np.eye(4)))
+            self._record(frame)
+            self.tracker.n_inliers = len(alive)
+        return True
+
+    def _maybe_keyframe(self, frame: Frame) -> None:
+        mp = self.map
+        reasons = self.policy.reasons(frame, self.last_kf, self.tracker.reference, mp,
+                                      self.tracker.n_inliers, self.mapper_idle(),
+                                      self.mapper_queue())
+        if not reasons:
+            return
+        kf = mp.add_keyframe(frame, frame.T_cw)
+        kf.point_ids[:] = -1
+        for k in np.flatnonzero(frame.point_ids >= 0).tolist():
+            pid = int(frame.point_ids[k])
+            if mp.alive[pid] and kf.id not in mp.obs[pid]:
+                mp.add_observation(pid, kf, k)
+        self.last_kf = kf
+        self.tracker.reference = kf
+        frame.ref_kf = kf.id
+        frame.T_rel = np.eye(4)
+        self.frames[-1] = (frame.index, frame.timestamp, kf.id, np.eye(4))
+        self.policy.on_new_keyframe(kf, mp)
+        if self.p.threaded:
+            if not self.mapper_idle() and self.tracker.n_inliers < 4 * self.p.min_tracked_points:
+                self._must_wait = True
+            self._queue.put(kf)
+        else:
+            self._mapping_step(kf)
+
+    # ---- end of run and results ----
+    def finish(self) -> None:
+        if self._thread is not None:
+            self._queue.join()
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+        if self.executor is not None:
+            self.executor.close()
+            self.executor = None
+        if self._error is not None:
+            raise self._error
+
+    def close(self) -> None:
+        """Stop the background work (also after an error); never raises."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join(timeout=30)
+            self._thread = None
+        if self.executor is not None:
+            self.executor.close()
+            self.executor = None
+
+    def trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+        """(frame index, timestamp, camera-to-world 4x4) of every frame with a pose, with the
+        final (optimised) keyframe poses."""
+        with self.map.lock:
+            return [(i, t, inv_T(T_rel @ self.map.resolved_pose(ref)))
+                    for i, t, ref, T_rel in self.frames]
+
+    def keyframe_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+        with self.map.lock:
+            kfs = sorted(self.map.good_keyframes(), key=lambda k: k.frame_index)
+            return [(k.frame_index, k.timestamp, inv_T(k.T_cw)) for k in kfs]
+
+    def map_points(self) -> np.ndarray:
+        with self.map.lock:
+            return self.map.alive_positions()
+
+    @property
+    def n_loops(self) -> int:
+        return len(self.map.loops)

@@ -1,0 +1,84 @@
+import cv2
+import numpy as np
+
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import OrbExtractor, hamming, hamming_matrix, match_knn_ratio
+from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, train_vocabulary)
+
+import synthetic
+
+
+def _image(seed=0, pose_x=0.0):
+    planes = synthetic.room(seed)
+    return synthetic.render(planes, synthetic.look_pose(np.array([pose_x, 0.0, 0.0]), 0.3))
+
+
+def test_grid_spreads_keypoints_over_the_image():
+    img = _image()
+    # make one corner far more textured than the rest: plain ORB crowds there, the grid does not
+    noise = np.random.default_rng(0).integers(0, 255, (120, 160)).astype(np.uint8)
+    img[:120, :160] = noise
+    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
+    frame = OrbExtractor(n_features=800).extract(img, cam)
+    plain = cv2.ORB_create(800).detect(img, None)
+    in_corner = lambda xy: np.mean((xy[:, 0] < 160) & (xy[:, 1] < 120))  # noqa: E731
+    plain_xy = np.array([k.pt for k in plain])
+    assert len(frame) >= 600
+    assert in_corner(frame.uv) < in_corner(plain_xy)
+    assert len(np.unique(frame.octave)) >= 4  # a real scale pyramid
+
+
+def test_hamming_matches_opencv():
+    rng = np.random.default_rng(1)
+    a = rng.integers(0, 256, (50, 32), dtype=np.uint8)
+    b = rng.integers(0, 256, (60, 32), dtype=np.uint8)
+    M = hamming_matrix(a, b)
+    assert M.shape == (50, 60)
+    assert np.array_equal(hamming(a, b[:50]), np.diag(M[:, :50]))
+    assert M[3, 7] == cv2.norm(a[3:4], b[7:8], cv2.NORM_HAMMING)
+
+
+def test_knn_ratio_matching_finds_true_pairs():
+    rng = np.random.default_rng(2)
+    a = rng.integers(0, 256, (200, 32), dtype=np.uint8)
+    perm = rng.permutation(200)
+    b = a[perm].copy()
+    pairs = match_knn_ratio(a, b, 0.8, 64)
+    assert len(pairs) > 190
+    assert np.all(perm[pairs[:, 1]] == pairs[:, 0])
+
+
+def test_shipped_vocabulary_and_inverted_file():
+    vocab = Vocabulary.load()
+    assert 500 <= len(vocab) <= 5000
+    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
+    ex = OrbExtractor(n_features=1000)
+    db = KeyframeDatabase(vocab)
+    views = {}
+    for kf_id, seed in enumerate(range(6)):
+        bow, _ = vocab.bow(ex.extract(_image(seed), cam).desc)
+        views[kf_id] = bow
+        db.add(kf_id, bow)
+    assert Vocabulary.score(views[0], views[0]) == 1.0 or abs(Vocabulary.score(views[0], views[0]) - 1) < 1e-9
+    query, _ = vocab.bow(ex.extract(_image(3, pose_x=0.05), cam).desc)
+    best = db.query(query, max_results=3)
+    assert best[0][0] == 3
+    assert best[0][1] > best[1][1] + 0.1
+    assert db.last_query_scored <= len(db)
+
+
+def test_train_vocabulary_small():
+    rng = np.random.default_rng(3)
+    centres = rng.integers(0, 256, (5, 32), dtype=np.uint8)
+    sets = []
+    for _ in range(4):
+        d = np.repeat(centres, 40, axis=0)
+        flip = rng.random(d.shape) < 0.02
+        sets.append(np.where(flip, d ^ np.uint8(1), d).astype(np.uint8))
+    vocab = train_vocabulary(sets, k=12, iterations=6, seed=0)
+    words = vocab.assign(np.concatenate(sets))
+    # every word serves one true cluster only (clusters are ~128 bits apart)
+    truth = np.tile(np.repeat(np.arange(5), 40), 4)
+    for w in np.unique(words):
+        assert len(np.unique(truth[words == w])) == 1
+    assert vocab.idf.shape == (12,)

@@ -1,0 +1,45 @@
+"""Loop closing on a rendered circle that comes back to its start."""
+
+import numpy as np
+import pytest
+
+from conftest import run_system, trajectory_ate
+
+FEATURES = 1200
+
+
+@pytest.fixture(scope="module")
+def loop_runs(loop_seq, synthetic_camera):
+    with_lc = run_system(loop_seq, synthetic_camera, orb_features=FEATURES)
+    return with_lc
+
+
+def _return_frame(poses):
+    """First frame after the half-way point that is back within 0.5 m of the start."""
+    d = np.linalg.norm(poses[:, :3, 3] - poses[0, :3, 3], axis=1)
+    half = len(poses) // 2
+    return half + int(np.argmax(d[half:] < 0.5))
+
+
+def test_loop_detected_where_it_closes(loop_runs, loop_seq):
+    system = loop_runs
+    assert system.n_loops >= 1
+    kf_cur, kf_old = system.map.loops[0]
+    cur = system.map.keyframes[kf_cur].frame_index
+    old = system.map.keyframes[kf_old].frame_index
+    back = _return_frame(loop_seq.poses)
+    assert back - 5 <= cur <= len(loop_seq.poses) - 1
+    # the matched keyframe is near the start of the circle, in space
+    gap = np.linalg.norm(loop_seq.poses[cur, :3, 3] - loop_seq.poses[old, :3, 3])
+    assert gap < 1.5
+    assert old < 0.3 * len(loop_seq.poses)
+    assert len(system.trajectory()) >= 0.9 * len(loop_seq.poses)
+
+
+def test_drift_lower_with_loop_closure(loop_runs, loop_seq, synthetic_camera):
+    without = run_system(loop_seq, synthetic_camera, orb_features=FEATURES, loop_closure=False)
+    assert without.n_loops == 0
+    ate_with, _ = trajectory_ate(loop_runs, loop_seq.poses)
+    ate_without, _ = trajectory_ate(without, loop_seq.poses)
+    print("loop ATE with closure %.4f, without %.4f" % (ate_with.rmse, ate_without.rmse))
+    assert ate_with.rmse < 0.9 * ate_without.rmse

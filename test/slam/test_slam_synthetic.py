@@ -1,0 +1,53 @@
+"""The whole SLAM on rendered sequences with exact ground truth."""
+
+import numpy as np
+import pytest
+
+from conftest import BLANK, run_system, trajectory_ate
+
+
+def _path_length(poses):
+    return float(np.sum(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)))
+
+
+@pytest.fixture(scope="module")
+def straight_run(straight_seq, synthetic_camera):
+    return run_system(straight_seq, synthetic_camera)
+
+
+def test_initialises_within_a_few_frames(straight_run):
+    assert straight_run.init_frame is not None
+    assert straight_run.init_frame <= 6
+    assert straight_run.states[0] == "INITIALISING"
+    assert "TRACKING" in straight_run.states
+
+
+def test_straight_run_ate_small(straight_run, straight_seq):
+    res, idx = trajectory_ate(straight_run, straight_seq.poses)
+    assert len(idx) >= 0.9 * len(straight_seq.poses)
+    length = _path_length(straight_seq.poses)
+    assert res.rmse < 0.05 * length, (res.rmse, length)
+    assert len(straight_run.map.good_keyframes()) >= 3
+    assert straight_run.map.n_alive() > 300
+
+
+def test_deterministic_with_fixed_seed(straight_seq, synthetic_camera, straight_run):
+    again = run_system(straight_seq, synthetic_camera)
+    a = np.array([T for _, _, T in straight_run.trajectory()])
+    b = np.array([T for _, _, T in again.trajectory()])
+    assert a.shape == b.shape
+    assert np.allclose(a, b, atol=1e-9)
+    assert again.map.n_alive() == straight_run.map.n_alive()
+
+
+def test_relocalises_after_blackout(blackout_seq, synthetic_camera):
+    system = run_system(blackout_seq, synthetic_camera)
+    states = system.states
+    assert all(states[i] == "LOST" for i in BLANK)
+    assert system.relocalisations, states
+    first = system.relocalisations[0]
+    assert BLANK[-1] < first <= BLANK[-1] + 5
+    after = [i for i, _, _ in system.trajectory() if i > BLANK[-1]]
+    assert len(after) >= 0.8 * (len(blackout_seq.poses) - BLANK[-1] - 1)
+    res, _ = trajectory_ate(system, blackout_seq.poses)
+    assert res.rmse < 0.05 * _path_length(blackout_seq.poses)
