@@ -11,6 +11,12 @@ from rescue_vslam.modes import run_image, run_video
 from rescue_vslam.outputs import CSV_HEADER, REFERENCE_FILES, reference_indices
 
 
+def current_umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def read_csv(path):
     with open(path, newline="") as handle:
         rows = list(csv.reader(handle))
@@ -28,6 +34,9 @@ def check_png(path, min_size=(100, 100)):
 def test_image_mode_without_mask(tmp_path, assets_dir, config, detector, capsys):
     out = str(tmp_path / "img")
     result = run_image(os.path.join(assets_dir, "bus.jpg"), out, config, detector=detector)
+    for name in REFERENCE_FILES + ("recommendations.csv",):
+        mode = os.stat(os.path.join(out, name)).st_mode
+        assert mode & 0o044 == 0o044 & ~current_umask(), "written 0600 (mkstemp's mode)"
     for name in REFERENCE_FILES:
         check_png(os.path.join(out, name))
     sector_map = cv2.imread(os.path.join(out, "sector_map.png"))

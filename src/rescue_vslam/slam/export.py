@@ -1,34 +1,16 @@
 """Atomic export of trajectories (TUM format) and map points (PLY)."""
 
-import os
-import tempfile
 from typing import Iterable, Tuple
 
 import numpy as np
 
+from ..outputs import atomic_write_bytes
 from .geometry import rotation_to_quaternion
-
-
-def make_readable(path: str) -> None:
-    """mkstemp makes 0600 files: give them the usual umask-based mode."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
 
 
 def atomic_write(path: str, text: str) -> None:
     """Write ``text`` to a temp file beside ``path``, then rename it into place."""
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", dir=d)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        make_readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, text.encode())
 
 
 def tum_text(poses: Iterable[Tuple[int, float, np.ndarray]]) -> str:

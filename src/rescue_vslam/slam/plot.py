@@ -1,18 +1,17 @@
 """Top view (x-z plane, the camera's ground plane) of the trajectory, and of ground truth
 aligned by Sim(3) when given; matplotlib's Agg backend, written atomically."""
 
-import os
-import tempfile
+import io
 from typing import Optional
 
 import numpy as np
+
+from ..outputs import atomic_write_bytes
 
 
 def plot_top_view(path: str, est_xyz: np.ndarray, gt_xyz: Optional[np.ndarray] = None,
                   keyframes_xyz: Optional[np.ndarray] = None, title: str = "SLAM trajectory"
                   ) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     fig = Figure(figsize=(6, 6), dpi=100)
@@ -36,15 +35,6 @@ def plot_top_view(path: str, est_xyz: np.ndarray, gt_xyz: Optional[np.ndarray] =
         ax.text(0.5, 0.5, "no pose (not initialised)", ha="center", va="center",
                 transform=ax.transAxes)
     ax.set_title(title)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".trajectory.", suffix=".png", dir=d)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png")
-        from .export import make_readable
-        make_readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    atomic_write_bytes(path, buffer.getvalue())
