@@ -32,10 +32,23 @@ catkin_install_python(
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
+# the nodes' shared helper module, imported from the scripts' own folder
+install(FILES scripts/rescue_ros_common.py
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+
 install(DIRECTORY config launch rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
+  add_rostest(test/ros/camera.test)
+  add_rostest(test/ros/bus.test)
+  add_rostest(test/ros/hz_video.test)
+  add_rostest(test/ros/slam_hz.test)
+  add_rostest(test/ros/slam_kitti.test)
+  add_rostest(test/ros/pause.test)
+  add_rostest(test/ros/bad_params.test)
+  add_rostest(test/ros/demo_csv.test)
 endif()

@@ -38,6 +38,10 @@
   <exec_depend>python3-ultralytics-pip</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
+  <test_depend>rosnode</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 </package>

@@ -5,14 +5,13 @@ import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SRC = os.path.join(ROOT, "src")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lib_helpers import ROOT, SHARED, SRC  # noqa: E402
+
 if SRC not in sys.path:
     sys.path.insert(0, SRC)
 
 collect_ignore = ["ros"]
-
-SHARED = os.environ.get("RESCUE_SHARED", os.path.join(os.path.dirname(ROOT), "shared"))
 
 
 def default_video() -> str:
@@ -45,9 +44,3 @@ def detector():
 def config():
     from rescue_vslam.config import load_config
     return load_config()
-
-
-def cli_env() -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = SRC + os.pathsep + env.get("PYTHONPATH", "")
-    return env

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, cli_env
+from lib_helpers import ROOT, cli_env
 
 
 def run_cli(*args, cwd=None):

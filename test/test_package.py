@@ -8,7 +8,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from conftest import ROOT, SRC
+from lib_helpers import ROOT, SRC
 
 LIB = os.path.join(SRC, "rescue_vslam")
 

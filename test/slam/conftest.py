@@ -3,16 +3,13 @@
 import os
 import sys
 
-import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import synthetic  # noqa: E402
 
-KITTI = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data",
-                                      "kitti06_0000_0050"))
-BLANK = tuple(range(26, 32))
+from slam_helpers import BLANK, KITTI, run_system, trajectory_ate  # noqa: E402,F401
 
 
 @pytest.fixture(scope="session")
@@ -35,26 +32,3 @@ def synthetic_camera():
     from rescue_vslam.slam import PinholeCamera
     return PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY,
                          synthetic.WIDTH, synthetic.HEIGHT)
-
-
-def run_system(seq, camera, **overrides):
-    """Run the SLAM system synchronously over a synthetic sequence."""
-    from rescue_vslam.slam import SlamSystem, load_params
-    values = {"threaded": False}
-    values.update(overrides)
-    system = SlamSystem(camera, load_params(overrides=values))
-    try:
-        for i, img in enumerate(seq.images):
-            system.process(img, i / 10.0)
-        system.finish()
-    finally:
-        system.close()
-    return system
-
-
-def trajectory_ate(system, gt_poses):
-    from rescue_vslam.slam.evaluation import ate
-    traj = system.trajectory()
-    idx = [i for i, _, _ in traj]
-    est = np.array([T[:3, 3] for _, _, T in traj])
-    return ate(est, gt_poses[idx, :3, 3]), idx

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import KITTI
+from slam_helpers import KITTI
 from rescue_vslam.errors import InputError
 from rescue_vslam.slam.evaluation import read_tum
 from rescue_vslam.slam.export import read_ply_points

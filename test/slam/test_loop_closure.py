@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import run_system, trajectory_ate
+from slam_helpers import run_system, trajectory_ate
 
 FEATURES = 1200
 

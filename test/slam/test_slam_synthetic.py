@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import BLANK, run_system, trajectory_ate
+from slam_helpers import BLANK, run_system, trajectory_ate
 
 
 def _path_length(poses):

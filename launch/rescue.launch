@@ -1,0 +1,71 @@
+<?xml version="1.0"?>
+<!-- The robot: a V4L2 camera through camera -> SLAM -> detector -> planner (-> recorder), with a
+     static base_link -> camera transform, and rviz when asked.
+     roslaunch rescue_vslam rescue.launch [device:=0] [camera_info:=my_camera.yaml]
+         [model:=yolo11n.engine] [conf:=0.25] [mask:=obstacles.png] [rviz:=true]
+     Push it into a namespace per robot with <group ns="robot1"> or ROS_NAMESPACE=robot1:
+     every topic name is relative. -->
+<launch>
+  <arg name="device" default="0" doc="V4L2 device index (/dev/videoN), or a video file / image folder"/>
+  <arg name="camera_info" default="" doc="camera_info YAML of the camera (camera_calibration); SLAM needs it"/>
+  <arg name="calibration" default="" doc="SLAM calibration file; empty = from camera/camera_info"/>
+  <arg name="rate" default="0" doc="frames per second; 0 = the device's own"/>
+  <arg name="width" default="0" doc="requested capture width (0 = driver default)"/>
+  <arg name="height" default="0" doc="requested capture height (0 = driver default)"/>
+  <arg name="model" default="" doc="YOLO model: .pt, OpenVINO folder, .onnx or TensorRT .engine; empty = the project's default"/>
+  <arg name="conf" default="0.25" doc="minimum detection confidence"/>
+  <arg name="mask" default="" doc="obstacle mask image for the planner; empty = none (or publish planner/mask)"/>
+  <arg name="resize_mask" default="false"/>
+  <arg name="config" default="" doc="YAML overriding keys of config/rescue.yaml"/>
+  <arg name="frame_id" default="camera_optical" doc="optical frame of the images"/>
+  <arg name="map_frame" default="map" doc="SLAM's fixed frame (per robot, e.g. robot1/map, with several robots)"/>
+  <arg name="base_frame" default="base_link" doc="robot base frame; empty = no static transform, SLAM publishes map -> camera"/>
+  <arg name="mount" default="[0.0, 0.0, 0.3, -1.5707963, 0.0, -1.5707963]"
+       doc="base_frame -> frame_id: x y z (m) roll pitch yaw (rad); default: forward-looking camera 0.3 m up"/>
+  <arg name="slam" default="true"/>
+  <arg name="detector" default="true" doc="false: run detector_node on another machine on the same master"/>
+  <arg name="record" default="true"/>
+  <arg name="out_dir" default="$(find rescue_vslam)/out/robot" doc="where the recorder writes"/>
+  <arg name="nice" default="10" doc="niceness of slam_node and recorder_node, so that the detector gets the CPU first (0 = equal)"/>
+  <arg name="rviz" default="false"/>
+
+  <node pkg="rescue_vslam" type="camera_node" name="camera_node" required="true" output="screen">
+    <param name="source" value="$(arg device)" type="str"/>
+    <param name="camera_info" value="$(arg camera_info)"/>
+    <param name="frame_id" value="$(arg frame_id)"/>
+    <param name="rate" value="$(arg rate)" type="double"/>
+    <param name="width" value="$(arg width)" type="int"/>
+    <param name="height" value="$(arg height)" type="int"/>
+    <!-- the static base_frame -> camera transform (tf2 static broadcaster in camera_node) -->
+    <param name="base_frame" value="$(arg base_frame)"/>
+    <rosparam param="mount" subst_value="true">$(arg mount)</rosparam>
+  </node>
+
+  <node if="$(arg slam)" pkg="rescue_vslam" type="slam_node" name="slam_node" output="screen"
+        launch-prefix="nice -n $(arg nice)">
+    <param name="calibration" value="$(arg calibration)"/>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <!-- map -> base_link (so that map -> base_link -> camera is the SLAM camera pose) -->
+    <param name="published_frame" value="$(arg base_frame)"/>
+  </node>
+
+  <node if="$(arg detector)" pkg="rescue_vslam" type="detector_node" name="detector_node" output="screen">
+    <param name="model_path" value="$(arg model)"/>
+    <param name="min_conf" value="$(arg conf)" type="double"/>
+    <param name="config" value="$(arg config)"/>
+  </node>
+
+  <node pkg="rescue_vslam" type="planner_node" name="planner_node" output="screen">
+    <param name="mask" value="$(arg mask)"/>
+    <param name="resize_mask" value="$(arg resize_mask)"/>
+    <param name="config" value="$(arg config)"/>
+  </node>
+
+  <node if="$(arg record)" pkg="rescue_vslam" type="recorder_node" name="recorder_node" output="screen"
+        launch-prefix="nice -n $(arg nice)">
+    <param name="out_dir" value="$(arg out_dir)"/>
+    <param name="config" value="$(arg config)"/>
+  </node>
+
+  <include if="$(arg rviz)" file="$(find rescue_vslam)/launch/rviz.launch"/>
+</launch>

@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""rostest node (demo_csv.test): runs demo.launch (its own master, a 40-frame clip of the
+default video) to its end, and checks that it ends by itself and leaves the files of video mode:
+recommendations.csv exactly as DESIGN §4 says, annotated.mp4 with one frame per recorded frame,
+and the five reference folders with their four PNGs."""
+
+import csv
+import math
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+
+import cv2  # noqa: E402
+import rostest  # noqa: E402
+
+import ros_test_common as common  # noqa: E402
+from rescue_vslam.outputs import reference_indices  # noqa: E402
+from rescue_vslam.sectors import grid_cell, sector_label  # noqa: E402
+
+FRAMES = 40
+HEADER = "frame,rank,sector,cx,cy,confidence,score,path_len_cells,pixel_dist,target_row,target_col"
+PNGS = {"sector_map.png", "navigation_map.png", "cost_heatmap.png", "cost_surface.png"}
+
+
+def free_port():
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    return port
+
+
+class DemoCsvTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.work = tempfile.mkdtemp(prefix="rescue_demo_test_")
+        cls.out = os.path.join(cls.work, "out")
+        port = free_port()
+        env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
+        cls.video = common.default_video()
+        proc = subprocess.Popen(["roslaunch", "-p", str(port), "rescue_vslam", "demo.launch",
+                                 "video:=" + cls.video, "max_frames:=%d" % FRAMES,
+                                 "out_dir:=" + cls.out],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                universal_newlines=True)
+        try:
+            cls.output, _ = proc.communicate(timeout=240)
+            cls.ended_by_itself = True
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+            cls.output, _ = proc.communicate()
+            cls.ended_by_itself = False
+        cls.returncode = proc.returncode
+        capture = cv2.VideoCapture(cls.video)
+        cls.width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
+        cls.height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        capture.release()
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.work, ignore_errors=True)
+
+    def recorded(self):
+        found = re.search(r"recorder_node: (\d+) frame\(s\) recorded of (\d+) images", self.output)
+        self.assertIsNotNone(found, "no recorder summary in:\n" + self.output[-3000:])
+        return int(found.group(1)), int(found.group(2))
+
+    def test_1_the_launch_ends_with_the_video(self):
+        self.assertTrue(self.ended_by_itself, self.output[-3000:])
+        self.assertEqual(self.returncode, 0, self.output[-3000:])
+        self.assertIn("REQUIRED process [camera_node", self.output)
+        recorded, seen = self.recorded()
+        self.assertEqual(seen, FRAMES)
+        self.assertGreater(recorded, 0)
+
+    def test_2_csv_satisfies_design(self):
+        path = os.path.join(self.out, "recommendations.csv")
+        with open(path, newline="") as handle:
+            text = handle.read()
+        lines = text.splitlines()
+        self.assertEqual(lines[0], HEADER)
+        self.assertTrue(text.endswith("\n"))
+        rows = list(csv.DictReader(lines))
+        self.assertGreater(len(rows), 0)
+        by_frame = {}
+        start = (self.width / 2.0, self.height - 1.0)
+        for row in rows:
+            self.assertEqual(len(row), 11)
+            frame = int(row["frame"])
+            self.assertTrue(0 <= frame < FRAMES)
+            by_frame.setdefault(frame, []).append(row)
+            cx, cy = float(row["cx"]), float(row["cy"])
+            self.assertTrue(0 <= cx <= self.width and 0 <= cy <= self.height)
+            self.assertEqual(row["sector"], sector_label(cx, cy, self.width, self.height))
+            self.assertEqual((int(row["target_row"]), int(row["target_col"])),
+                             grid_cell(cx, cy, self.width, self.height, 30, 30))
+            self.assertTrue(0.25 <= float(row["confidence"]) <= 1.0)
+            self.assertTrue(math.isfinite(float(row["score"])))
+            if row["path_len_cells"] != "":
+                self.assertGreaterEqual(float(row["path_len_cells"]), 0.0)
+            self.assertAlmostEqual(float(row["pixel_dist"]),
+                                   math.hypot(cx - start[0], cy - start[1]), delta=0.2)
+        frames = [int(r["frame"]) for r in rows]
+        self.assertEqual(frames, sorted(frames))   # written frame by frame, in order
+        for frame, items in by_frame.items():
+            self.assertEqual([int(r["rank"]) for r in items], list(range(1, len(items) + 1)))
+            self.assertLessEqual(len(items), 5)
+            scores = [float(r["score"]) for r in items]
+            self.assertEqual(scores, sorted(scores, reverse=True))
+        recorded, _ = self.recorded()
+        self.assertLessEqual(len(by_frame), recorded)
+        self.assertGreater(len(by_frame), recorded // 2)   # the video has people in most frames
+
+    def test_3_video_and_reference_frames(self):
+        recorded, _ = self.recorded()
+        capture = cv2.VideoCapture(os.path.join(self.out, "annotated.mp4"))
+        self.assertTrue(capture.isOpened())
+        count = 0
+        while True:
+            ok, frame = capture.read()
+            if not ok:
+                break
+            if count == 0:
+                self.assertEqual(frame.shape[:2], (self.height, 2 * self.width))
+            count += 1
+        capture.release()
+        self.assertEqual(count, recorded)
+        folders = sorted(os.listdir(os.path.join(self.out, "reference")))
+        planned = reference_indices(FRAMES)
+        self.assertEqual(len(folders), len(planned), folders)
+        for name, want in zip(folders, planned):
+            self.assertRegex(name, r"^frame_\d{6}$")
+            self.assertGreaterEqual(int(name[6:]), want)   # that frame, or the next recorded
+            self.assertEqual(set(os.listdir(os.path.join(self.out, "reference", name))), PNGS)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("rescue_vslam", "test_demo_csv", DemoCsvTest)

@@ -1,0 +1,37 @@
+"""Helpers for the SLAM tests (a uniquely named module, imported by the tests and conftest)."""
+
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import synthetic  # noqa: E402,F401
+
+KITTI = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data",
+                                      "kitti06_0000_0050"))
+BLANK = tuple(range(26, 32))
+
+
+def run_system(seq, camera, **overrides):
+    """Run the SLAM system synchronously over a synthetic sequence."""
+    from rescue_vslam.slam import SlamSystem, load_params
+    values = {"threaded": False}
+    values.update(overrides)
+    system = SlamSystem(camera, load_params(overrides=values))
+    try:
+        for i, img in enumerate(seq.images):
+            system.process(img, i / 10.0)
+        system.finish()
+    finally:
+        system.close()
+    return system
+
+
+def trajectory_ate(system, gt_poses):
+    from rescue_vslam.slam.evaluation import ate
+    traj = system.trajectory()
+    idx = [i for i, _, _ in traj]
+    est = np.array([T[:3, 3] for _, _, T in traj])
+    return ate(est, gt_poses[idx, :3, 3]), idx
