@@ -18,7 +18,6 @@ so nothing is left running and nothing else is disturbed. ``python bench/ros_ben
 import argparse
 import json
 import os
-import platform
 import shutil
 import signal
 import socket
@@ -30,6 +29,8 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from machine import machine_line  # noqa: E402
 DEFAULT_FRAMES = 300          # 30 s of the default video at 10 Hz
 NODES = ("camera_node", "slam_node", "detector_node", "planner_node", "recorder_node")
 TARGETS = {"latency_ratio_max": 1.5, "recorded_ratio_min": 0.8, "stack_rss_mb_max": 1536.0}
@@ -52,20 +53,6 @@ def _stats(values):
         return data[min(len(data) - 1, int(round(p * (len(data) - 1))))]
     return {"n": len(data), "mean": sum(data) / len(data), "median": pct(0.5), "p90": pct(0.9),
             "max": data[-1]}
-
-
-def machine() -> str:
-    model = ""
-    try:
-        with open("/proc/cpuinfo") as handle:
-            for line in handle:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return "%s, %d CPU(s), %s, Python %s" % (model or platform.machine(), os.cpu_count() or 0,
-                                             platform.platform(), platform.python_version())
 
 
 # --------------------------------------------------------------------------- child process
@@ -245,7 +232,7 @@ def summarise(data: dict) -> dict:
         and data["recorded_ratio"] >= TARGETS["recorded_ratio_min"],
         "memory": bool(rss) and data["rss_stack_mb"] <= TARGETS["stack_rss_mb_max"],
     }
-    data["machine"] = machine()
+    data["machine"] = machine_line()
     return data
 
 

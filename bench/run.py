@@ -9,7 +9,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import time
@@ -22,26 +21,13 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 from baselines import networkx_astar, networkx_grid, plain_astar, plain_cost_field  # noqa: E402
+from machine import machine  # noqa: E402
 from rescue_vslam.config import load_config  # noqa: E402
 from rescue_vslam.detection import make_detection  # noqa: E402
 from rescue_vslam.planning import astar, cost_field, path_cost  # noqa: E402
 from rescue_vslam.pipeline import plan_frame  # noqa: E402
 
 SECTIONS = ("planning", "detector", "video", "slam", "ros")
-
-
-def machine() -> dict:
-    cpu = ""
-    try:
-        with open("/proc/cpuinfo") as handle:
-            for line in handle:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform(), "numpy": np.__version__}
 
 
 def timed(fn, *args):

@@ -12,30 +12,8 @@ from .camera import PinholeCamera
 from .features import match_knn_ratio
 from .geometry import parallax_deg, skew, triangulate
 from .keyframes import median_depth
-from .map import KeyFrame, Map
+from .map import KeyFrame, KeyFrameView, Map
 from .tracking import search_by_projection
-
-
-class _KfView:
-    """A keyframe seen as a frame for search_by_projection."""
-
-    def __init__(self, kf: KeyFrame) -> None:
-        self.kf = kf
-        self.uv = kf.uv
-        self.desc = kf.desc
-        self.octave = kf.octave
-        self.scale_factor = kf.scale_factor
-        self.point_ids = kf.point_ids
-        self._tree = None
-
-    def __len__(self) -> int:
-        return len(self.uv)
-
-    def tree(self):
-        if self._tree is None:
-            from scipy.spatial import cKDTree
-            self._tree = cKDTree(self.uv)
-        return self._tree
 
 
 class LocalMapper:
@@ -168,7 +146,7 @@ class LocalMapper:
         """Neighbours' points seen in ``kf`` (and the reverse) become shared observations."""
         mp = self.map
         neighbours = mp.best_covisible(kf, self.p.triangulation_neighbours + 2)
-        kv = _KfView(kf)
+        kv = KeyFrameView(kf)
         own = kf.valid_points()
         for nb in neighbours:
             pts = nb.valid_points()
@@ -179,7 +157,7 @@ class LocalMapper:
                 if kf.id not in mp.obs[pid] and kf.point_ids[k] < 0:
                     mp.add_observation(pid, kf, k)
             own = kf.valid_points()
-            nv = _KfView(nb)
+            nv = KeyFrameView(nb)
             mine = np.setdiff1d(own[mp.alive[own]], nb.valid_points())
             pids, kidx, _ = search_by_projection(nv, mine, mp, nb.T_cw, self.camera, 3.0,
                                                  min(self.p.match_max_hamming, 64), ratio=0.8)

@@ -12,28 +12,11 @@ from .bundle_adjustment import optimise_pose_graph, sim3_matrix, sim3_parts
 from .camera import PinholeCamera
 from .features import match_knn_ratio
 from .geometry import inv_T, umeyama
-from .map import KeyFrame, Map
+from .map import KeyFrame, KeyFrameView, Map
 from .place_recognition import KeyframeDatabase, Vocabulary
 from .tracking import search_by_projection
 
 CHI2_LOOP = 9.21
-
-
-class _View:
-    def __init__(self, kf: KeyFrame, point_ids: np.ndarray) -> None:
-        self.uv, self.desc, self.octave = kf.uv, kf.desc, kf.octave
-        self.scale_factor = kf.scale_factor
-        self.point_ids = point_ids
-        self._tree = None
-
-    def __len__(self) -> int:
-        return len(self.uv)
-
-    def tree(self):
-        if self._tree is None:
-            from scipy.spatial import cKDTree
-            self._tree = cKDTree(self.uv)
-        return self._tree
 
 
 def _project(T_cw: np.ndarray, X: np.ndarray, K4) -> Tuple[np.ndarray, np.ndarray]:
@@ -169,7 +152,7 @@ class LoopCloser:
         # guided matching: the loop side's points seen from the corrected current keyframe
         T_corr = se3_in_corrected_world(kf.T_cw, S)
         loop_pts = self._group_points(cand)
-        view = _View(kf, np.full(len(kf.uv), -1, dtype=np.int64))
+        view = KeyFrameView(kf, np.full(len(kf.uv), -1, dtype=np.int64))
         pids, _, _ = search_by_projection(view, loop_pts, mp, T_corr, self.camera, 6.0, 64,
                                           ratio=0.9)
         if len(pids) < max(p.loop_min_inliers, int(inl.sum())):
@@ -221,7 +204,7 @@ class LoopCloser:
         # fuse the loop side's points into the group
         loop_pts = self._group_points(cand)
         for g in group:
-            view = _View(g, g.point_ids)
+            view = KeyFrameView(g, g.point_ids)
             pids, kidx, _ = search_by_projection(view, loop_pts, mp, g.T_cw, self.camera, 4.0,
                                                  64, ratio=0.9, only_free=False)
             for pid, k in zip(pids.tolist(), kidx.tolist()):

@@ -40,6 +40,28 @@ class KeyFrame:
         return self.point_ids[self.point_ids >= 0]
 
 
+class KeyFrameView:
+    """A keyframe seen as a frame for ``tracking.search_by_projection``: its keypoints,
+    descriptors and scales, with its own point ids or others given (e.g. none yet, -1), and a
+    k-d tree of the keypoints built on first use."""
+
+    def __init__(self, kf: KeyFrame, point_ids: Optional[np.ndarray] = None) -> None:
+        self.kf = kf
+        self.uv, self.desc, self.octave = kf.uv, kf.desc, kf.octave
+        self.scale_factor = kf.scale_factor
+        self.point_ids = kf.point_ids if point_ids is None else point_ids
+        self._tree = None
+
+    def __len__(self) -> int:
+        return len(self.uv)
+
+    def tree(self):
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+            self._tree = cKDTree(self.uv)
+        return self._tree
+
+
 class Map:
     def __init__(self, capacity: int = 8192, scale_factor: float = 1.2, n_levels: int = 8
                  ) -> None:
