@@ -106,34 +106,41 @@ def synthetic_people(rng, count, width=768, height=576):
 
 
 def bench_planning_per_frame(rng, repeats):
-    """Occupancy (from a frame-sized mask) + A* for every person + scores, 1..6 people."""
+    """Occupancy (from a frame-sized mask, or none) + A* for every person + scores, 1..6
+    people; the baseline is the plain heapq A* alone for the same people (no occupancy, no
+    scores)."""
     config = load_config()
-    mask = np.zeros((576, 768), np.uint8)
-    mask[300:330, 100:500] = 255
-    mask[150:400, 600:620] = 255
+    walls = np.zeros((576, 768), np.uint8)
+    walls[300:330, 100:500] = 255
+    walls[150:400, 600:620] = 255
     rows = []
-    for people_count in range(1, 7):
-        people = synthetic_people(rng, people_count)
-        ours, plain = [], []
-        for _ in range(repeats):
-            ours.append(timed(plan_frame, people, 768, 576, config, mask)[0])
-            result = plan_frame(people, 768, 576, config, mask)
-            start = time.perf_counter()
-            for cell in result.nav_cells:
-                plain_astar(result.occupancy, result.start_cell, cell)
-            plain.append(time.perf_counter() - start)
-        rows.append({"people": people_count, "ours_ms_median": median_ms(ours),
-                     "plain_astar_only_ms_median": median_ms(plain),
-                     "ratio_plain_over_ours": statistics.median(plain) / statistics.median(ours)})
+    for mask_name, mask in (("no mask", None), ("two walls", walls)):
+        for people_count in range(1, 7):
+            people = synthetic_people(rng, people_count)
+            ours, plain = [], []
+            for _ in range(repeats):
+                ours.append(timed(plan_frame, people, 768, 576, config, mask)[0])
+                result = plan_frame(people, 768, 576, config, mask)
+                start = time.perf_counter()
+                for cell in result.nav_cells:
+                    plain_astar(result.occupancy, result.start_cell, cell)
+                plain.append(time.perf_counter() - start)
+            rows.append({"mask": mask_name, "people": people_count,
+                         "ours_ms_median": median_ms(ours),
+                         "plain_astar_only_ms_median": median_ms(plain),
+                         "ratio_plain_over_ours": statistics.median(plain) / statistics.median(ours)})
     return rows
 
 
 def bench_growth(rng, sizes, plain_limit):
     rows = []
     for size in sizes:
-        occ = random_grid(rng, size, 0.2)
         start, goal = (size - 1, size // 2), (0, 0)
-        occ[start] = occ[goal] = 0
+        for _ in range(20):       # a grid where the far corner is reachable, so A* runs its course
+            occ = random_grid(rng, size, 0.2)
+            occ[start] = occ[goal] = 0
+            if np.isfinite(cost_field(occ, start)[goal]):
+                break
         t_astar, path = timed(astar, occ, start, goal)
         t_field, field = timed(cost_field, occ, start)
         row = {"size": size, "cells": size * size, "astar_s": t_astar, "cost_field_s": t_field,
@@ -228,9 +235,10 @@ def print_table(results):
         print("\ncost field 30x30, median ms: ours %.3f | plain heapq Dijkstra %.3f | %.2fx"
               % (r["ours_ms_median"], r["plain_heapq_ms_median"], r["speedup_vs_plain"]))
     if "planning_per_frame" in results:
-        print("\nplanning per frame (occupancy + A* per person + scores), median ms: people | ours | plain A* alone")
+        print("\nplanning per frame (occupancy + A* per person + scores), median ms: mask | people | ours | plain A* alone")
         for r in results["planning_per_frame"]:
-            line("  %d" % r["people"], "%.3f" % r["ours_ms_median"], "%.3f" % r["plain_astar_only_ms_median"])
+            line("  %-9s" % r["mask"], "%d" % r["people"], "%.3f" % r["ours_ms_median"],
+                 "%.3f" % r["plain_astar_only_ms_median"])
     if "growth" in results:
         print("\ngrowth (20%% obstacles), seconds: size | A* | cost field | plain A* | plain field")
         for r in results["growth"]:

@@ -30,23 +30,17 @@ def build_occupancy(mask: Optional[np.ndarray], rows: int, cols: int,
     height, width = mask.shape
     ys = cell_bounds(height, rows)
     xs = cell_bounds(width, cols)
-    band_rows = _any_per_band(mask != 0, ys, axis=0)
-    return _any_per_band(band_rows, xs, axis=1).astype(np.uint8)
+    band_rows = _any_per_band(mask != 0, ys)                     # (rows, W)
+    cells = _any_per_band(np.ascontiguousarray(band_rows.T), xs)  # (cols, rows)
+    return cells.T.astype(np.uint8)
 
 
-def _any_per_band(values: np.ndarray, edges: np.ndarray, axis: int) -> np.ndarray:
-    """Logical OR over each band [edges[i], edges[i+1]) along ``axis``; empty bands are False.
-
-    np.logical_or.reduceat does the work in one pass; it returns the single element at a
-    repeated edge and rejects an edge equal to the length, so those (empty) bands are
-    zeroed afterwards.
-    """
-    size = values.shape[axis]
-    starts = np.minimum(edges[:-1], size - 1)
-    out = np.logical_or.reduceat(values, starts, axis=axis)
-    empty = edges[1:] <= edges[:-1]
-    if empty.any():
-        index = [slice(None)] * values.ndim
-        index[axis] = empty
-        out[tuple(index)] = False
+def _any_per_band(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Logical OR over the row bands [edges[i], edges[i+1]) of a 2-D array; empty bands are
+    False. One ``any`` per band over contiguous rows: several times faster than
+    ufunc.reduceat on a 768x576 frame, and empty bands need no special case."""
+    out = np.zeros((len(edges) - 1, values.shape[1]), dtype=bool)
+    for band, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        if hi > lo:
+            out[band] = values[lo:hi].any(axis=0)
     return out

@@ -78,38 +78,38 @@ def astar(occ, start: Sequence[int], goal: Sequence[int]) -> Optional[List[Cell]
     came_from = [-1] * size
     closed = bytearray(size)
     sqrt = math.sqrt
+    push, pop = heappush, heappop
     g[source] = 0.0
     heap = [(0.0, source)]
+    # No closed-set test on neighbours: with a consistent heuristic (Euclidean is, for these
+    # moves) a closed cell already has its best g, so ``g_new < g[nxt]`` fails for it anyway.
     while heap:
-        _, node = heappop(heap)
+        _, node = pop(heap)
         if closed[node]:
             continue
         if node == target:
             break
         closed[node] = 1
         g_node = g[node]
+        g_straight = g_node + 1.0
+        g_diagonal = g_node + SQRT2
         for step in straight:
             nxt = node + step
-            if blocked[nxt] or closed[nxt]:
-                continue
-            g_new = g_node + 1.0
-            if g_new < g[nxt]:
-                g[nxt] = g_new
+            if g_straight < g[nxt] and not blocked[nxt]:
+                g[nxt] = g_straight
                 came_from[nxt] = node
                 dr = nxt // width - goal_r
                 dc = nxt % width - goal_c
-                heappush(heap, (g_new + sqrt(dr * dr + dc * dc), nxt))
+                push(heap, (g_straight + sqrt(dr * dr + dc * dc), nxt))
         for step, side_a, side_b in diagonal:
             nxt = node + step
-            if blocked[nxt] or closed[nxt] or blocked[node + side_a] or blocked[node + side_b]:
-                continue
-            g_new = g_node + SQRT2
-            if g_new < g[nxt]:
-                g[nxt] = g_new
+            if (g_diagonal < g[nxt] and not blocked[nxt] and not blocked[node + side_a]
+                    and not blocked[node + side_b]):
+                g[nxt] = g_diagonal
                 came_from[nxt] = node
                 dr = nxt // width - goal_r
                 dc = nxt % width - goal_c
-                heappush(heap, (g_new + sqrt(dr * dr + dc * dc), nxt))
+                push(heap, (g_diagonal + sqrt(dr * dr + dc * dc), nxt))
     if came_from[target] < 0:
         return None
     path = []
