@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.planning import astar, cost_field, path_cost
+from rescue_vslam.planning import astar, cost_field, path_cost, reachable_cells
 
 SQRT2 = math.sqrt(2)
 
@@ -122,3 +122,17 @@ def test_bad_cells_rejected():
 def test_path_cost():
     assert path_cost([(0, 0)]) == 0
     assert path_cost([(0, 0), (1, 1), (1, 2)]) == pytest.approx(SQRT2 + 1)
+
+
+@pytest.mark.parametrize("density", [0.2, 0.4, 0.6])
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_reachable_cells_agrees_with_astar(density, data):
+    occ, start, _ = data.draw(grid_and_cells(density))
+    reach = reachable_cells(occ, start)
+    field = cost_field(occ, start)
+    free = occ == 0
+    free[start] = True
+    assert np.array_equal(reach[free], np.isfinite(field[free]))
+    for goal in map(tuple, np.argwhere(~free)):
+        assert reach[goal] == (astar(occ, start, goal) is not None), goal

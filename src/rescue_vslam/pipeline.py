@@ -13,7 +13,7 @@ import numpy as np
 from .config import Config
 from .detection import Detection, Detector
 from .occupancy import build_occupancy
-from .planning import Cell, astar, cost_field, path_cost
+from .planning import Cell, astar, cost_field, path_cost, reachable_cells
 from .recommendation import rank_by_score, recommendation_scores
 from .sectors import grid_cell, sector_label
 
@@ -73,11 +73,14 @@ def plan_frame(detections: Sequence[Detection], width: int, height: int, config:
     start = start_pixel(width, height, config.start_px)
     start_cell = grid_cell(start[0], start[1], width, height, config.nav_rows, config.nav_cols)
     sectors, cells, paths, lengths, distances = [], [], [], [], []
+    # A* on an unreachable goal expands every reachable cell before it gives up; one
+    # labelling pass per frame answers those queries at once (same None as A* would return).
+    reachable = reachable_cells(occupancy, start_cell) if detections else None
     for det in detections:
         sectors.append(sector_label(det.cx, det.cy, width, height, config.grid_rows, config.grid_cols))
         cell = grid_cell(det.cx, det.cy, width, height, config.nav_rows, config.nav_cols)
         cells.append(cell)
-        path = astar(occupancy, start_cell, cell)
+        path = astar(occupancy, start_cell, cell) if reachable[cell] else None
         paths.append(path)
         lengths.append(None if path is None else path_cost(path))
         distances.append(math.hypot(det.cx - start[0], det.cy - start[1]))

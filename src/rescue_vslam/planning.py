@@ -16,6 +16,7 @@ from heapq import heappop, heappush
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -168,3 +169,22 @@ def cost_field(occ, start: Sequence[int]) -> np.ndarray:
     graph = _grid_graph(occ, start)
     dist = dijkstra(graph, directed=True, indices=start[0] * cols + start[1])
     return dist.reshape(rows, cols)
+
+
+def reachable_cells(occ, start: Sequence[int]) -> np.ndarray:
+    """Bool (rows, cols): the cells ``astar`` from ``start`` can reach, in one labelling pass.
+
+    A diagonal step needs both side cells free, so it can always be replaced by two straight
+    steps through a free cell: reachability under these moves is plain 4-connectivity. Free
+    cells are reachable when 4-connected to the start (itself always enterable); an occupied
+    cell (enterable only as a goal) when one of its 4-neighbours is (a diagonal entry would
+    need its two side cells free, and they are 4-neighbours of it).
+    """
+    occ = _as_grid(occ)
+    start = _check_cell(occ, start, "start")
+    free = occ == 0
+    free[start] = True
+    labels, _ = ndimage.label(free)
+    region = labels == labels[start]
+    grown = ndimage.binary_dilation(region, structure=ndimage.generate_binary_structure(2, 1))
+    return region | (~free & grown)
