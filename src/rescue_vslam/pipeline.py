@@ -75,7 +75,9 @@ def plan_frame(detections: Sequence[Detection], width: int, height: int, config:
     sectors, cells, paths, lengths, distances = [], [], [], [], []
     # A* on an unreachable goal expands every reachable cell before it gives up; one
     # labelling pass per frame answers those queries at once (same None as A* would return).
-    reachable = reachable_cells(occupancy, start_cell) if detections else None
+    # (no obstacle: every cell is reachable, and the labelling is skipped)
+    reachable = (reachable_cells(occupancy, start_cell) if detections and occupancy.any()
+                 else np.ones(occupancy.shape, dtype=bool))
     for det in detections:
         sectors.append(sector_label(det.cx, det.cy, width, height, config.grid_rows, config.grid_cols))
         cell = grid_cell(det.cx, det.cy, width, height, config.nav_rows, config.nav_cols)
