@@ -86,7 +86,8 @@ def _check_start_px(key: str, value: Any) -> Optional[List[float]]:
     return [float(value[0]), float(value[1])]
 
 
-def _check_model_path(key: str, value: Any) -> Optional[str]:
+def check_optional_path(key: str, value: Any) -> Optional[str]:
+    """A path (``~`` expanded) or None for null / empty; anything else names the key."""
     if value is None or value == "":
         return None
     if not isinstance(value, str):
@@ -95,7 +96,7 @@ def _check_model_path(key: str, value: Any) -> Optional[str]:
 
 
 _CHECKS = {
-    "model_path": _check_model_path,
+    "model_path": check_optional_path,
     "min_conf": _check_min_conf,
     "classes": _check_classes,
     "grid_rows": _check_grid_size,

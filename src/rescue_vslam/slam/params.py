@@ -1,13 +1,12 @@
 """SLAM parameters: defaults from ``config/slam.yaml``, user overrides, every key validated."""
 
 import math
-import os
 from typing import Any, Callable, Dict, Mapping, Optional
 
-from ..config import PACKAGE_ROOT, read_yaml_mapping
+from ..config import check_optional_path, package_file, read_yaml_mapping
 from ..errors import InputError
 
-DEFAULT_SLAM_CONFIG = os.path.join(PACKAGE_ROOT, "config", "slam.yaml")
+DEFAULT_SLAM_CONFIG = package_file("config", "slam.yaml")
 
 
 def _num(key: str, value: Any) -> float:
@@ -49,14 +48,6 @@ def _opt_positive(key: str, value: Any) -> Optional[float]:
     return v
 
 
-def _opt_path(key: str, value: Any) -> Optional[str]:
-    if value is None or value == "":
-        return None
-    if not isinstance(value, str):
-        raise InputError("config key '%s': must be a path or null, got %r" % (key, value))
-    return os.path.expanduser(value)
-
-
 INF = float("inf")
 CHECKS = {
     "orb_features": _int_min(100),
@@ -89,7 +80,7 @@ CHECKS = {
     "ba_huber_px": _range(0.0, 1000.0, lo_open=True),
     "redundant_kf_ratio": _range(0.0, 1.0, lo_open=True),
     "loop_closure": _bool,
-    "vocabulary": _opt_path,
+    "vocabulary": check_optional_path,
     "loop_min_keyframe_gap": _int_min(1),
     "loop_min_score": _range(0.0, 1.0),
     "loop_consistency": _int_min(1),
