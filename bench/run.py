@@ -7,7 +7,6 @@ runs a subset; ``--quick`` shrinks the workloads (for a smoke run).
 
 import argparse
 import json
-import math
 import os
 import statistics
 import sys

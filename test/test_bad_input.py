@@ -1,7 +1,6 @@
 """Every bad input ends with exit 2 and one line naming the culprit, no traceback, and no
 output folder left behind."""
 
-import os
 import subprocess
 import sys
 

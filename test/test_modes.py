@@ -5,7 +5,6 @@ import os
 
 import cv2
 import numpy as np
-import pytest
 
 from rescue_vslam.modes import run_image, run_video
 from rescue_vslam.outputs import CSV_HEADER, REFERENCE_FILES, reference_indices

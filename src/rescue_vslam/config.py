@@ -3,7 +3,7 @@ overrides from a user YAML file or a dict (ROS params), every value validated by
 
 import math
 import os
-from typing import Any, Dict, List, Mapping, NamedTuple, Optional
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Tuple
 
 import yaml
 
@@ -141,22 +141,31 @@ def validate(values: Mapping[str, Any], source: str = "config") -> Config:
     return Config(**{k: _CHECKS[k](k, values[k]) for k in KEYS})
 
 
-def load_config(override_path: Optional[str] = None,
-                overrides: Optional[Mapping[str, Any]] = None,
-                defaults_path: str = DEFAULT_CONFIG_PATH) -> Config:
-    """Defaults from ``config/rescue.yaml``, then keys of ``override_path``, then ``overrides``."""
-    values = read_yaml_mapping(defaults_path, "default config")
+def merge_config_layers(keys, defaults_path: str, override_path: Optional[str] = None,
+                        overrides: Optional[Mapping[str, Any]] = None,
+                        what: str = "default config") -> Tuple[Dict[str, Any], str]:
+    """Defaults from ``defaults_path``, then the keys of ``override_path``, then ``overrides``;
+    an override key not in ``keys`` is an InputError. Returns the values and their sources."""
+    values = read_yaml_mapping(defaults_path, what)
     sources = [defaults_path]
     if override_path is not None:
         user = read_yaml_mapping(override_path, "config")
-        unknown = sorted(set(user) - set(KEYS))
+        unknown = sorted(set(user) - set(keys))
         if unknown:
             raise InputError("unknown config key '%s' in %s" % (unknown[0], override_path))
         values.update(user)
         sources.append(override_path)
     if overrides:
-        unknown = sorted(set(overrides) - set(KEYS))
+        unknown = sorted(set(overrides) - set(keys))
         if unknown:
             raise InputError("unknown config key '%s'" % unknown[0])
         values.update(overrides)
-    return validate(values, " + ".join(sources))
+    return values, " + ".join(sources)
+
+
+def load_config(override_path: Optional[str] = None,
+                overrides: Optional[Mapping[str, Any]] = None,
+                defaults_path: str = DEFAULT_CONFIG_PATH) -> Config:
+    """Defaults from ``config/rescue.yaml``, then keys of ``override_path``, then ``overrides``."""
+    values, source = merge_config_layers(KEYS, defaults_path, override_path, overrides)
+    return validate(values, source)

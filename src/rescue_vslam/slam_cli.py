@@ -5,7 +5,6 @@
 bad input raises :class:`rescue_vslam.errors.InputError` (printed as one line, exit 2)."""
 
 import argparse
-from typing import Any, Dict
 
 
 def _positive_int(text: str) -> int:

@@ -9,7 +9,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import synthetic  # noqa: E402
 
-from slam_helpers import BLANK, KITTI, run_system, trajectory_ate  # noqa: E402,F401
+from slam_helpers import BLANK  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,6 @@
 cell and level first, then the second best …, as ORB-SLAM's distribution aims for), and
 vectorised Hamming distances."""
 
-from typing import Optional
 
 import cv2
 import numpy as np

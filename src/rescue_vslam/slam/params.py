@@ -3,7 +3,7 @@
 import math
 from typing import Any, Callable, Dict, Mapping, Optional
 
-from ..config import check_optional_path, package_file, read_yaml_mapping
+from ..config import check_optional_path, merge_config_layers, package_file
 from ..errors import InputError
 
 DEFAULT_SLAM_CONFIG = package_file("config", "slam.yaml")
@@ -117,18 +117,6 @@ def load_params(override_path: Optional[str] = None,
                 overrides: Optional[Mapping[str, Any]] = None,
                 defaults_path: str = DEFAULT_SLAM_CONFIG) -> SlamParams:
     """Defaults from ``config/slam.yaml``, then keys of ``override_path``, then ``overrides``."""
-    values = read_yaml_mapping(defaults_path, "default SLAM config")
-    source = defaults_path
-    if override_path is not None:
-        user = read_yaml_mapping(override_path, "config")
-        unknown = sorted(set(user) - set(KEYS))
-        if unknown:
-            raise InputError("unknown config key '%s' in %s" % (unknown[0], override_path))
-        values.update(user)
-        source = override_path
-    if overrides:
-        unknown = sorted(set(overrides) - set(KEYS))
-        if unknown:
-            raise InputError("unknown config key '%s'" % unknown[0])
-        values.update(overrides)
+    values, source = merge_config_layers(KEYS, defaults_path, override_path, overrides,
+                                         "default SLAM config")
     return SlamParams(values, source)

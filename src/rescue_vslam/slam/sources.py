@@ -2,7 +2,7 @@
 all of one size, or an InputError naming the file."""
 
 import os
-from typing import Iterator, List, Optional, Tuple
+from typing import Iterator, Optional, Tuple
 
 import cv2
 import numpy as np
