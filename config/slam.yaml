@@ -35,8 +35,10 @@ kf_max_frames: 10           # at most this many frames between keyframes
 covisible_keyframes: 8      # keyframes whose points form the local map
 triangulation_neighbours: 3 # covisible keyframes to triangulate new points with
 min_triangulation_parallax_deg: 0.8
-ba_window: 5                # keyframes optimised by local BA
-ba_fixed: 2                 # older covisible keyframes held fixed in local BA
+triangulation_max_hamming: 50 # descriptor distance for a new point's match (ORB-SLAM's TH_LOW)
+triangulation_ratio: 0.6    # best/second best among the candidates on the epipolar line
+ba_window: 10               # keyframes optimised by local BA (the new one and its best covisible)
+ba_fixed: 5                 # other keyframes seeing the window's points, held fixed
 ba_iterations: 10           # Levenberg-Marquardt iterations (GTSAM)
 ba_huber_px: 2.45           # Huber threshold on reprojection error (sqrt(chi2(2, 0.95)))
 redundant_kf_ratio: 0.9     # a keyframe whose points are seen this often elsewhere is culled
@@ -49,5 +51,15 @@ loop_min_score: 0.02        # BoW similarity a candidate needs (L1 score, 0..1)
 loop_consistency: 2         # consecutive keyframes that must agree on a loop
 loop_min_inliers: 30        # Sim(3) RANSAC inliers to accept a loop
 
+# --- end of a run ---
+final_global_ba: true       # bundle adjustment of all keyframes and points once the run ends
+
 # --- execution ---
-threaded: true              # local mapping + loop closing in a thread, BA in a worker process
+# threaded: features of the next image extracted in a second thread while this one is tracked,
+# and bundle adjustment in a worker process (GTSAM holds the GIL), fed by a background thread;
+# false: everything in the caller's thread, one step after the other (deterministic, tests).
+threaded: true
+# local mapping (triangulation, fusion, culling) and loop detection in a thread of their own
+# too. Off by default: under the GIL that thread bought no frame rate on 2 cores but left
+# tracking on a map one keyframe behind (see README, SLAM benchmark).
+local_mapping_thread: false

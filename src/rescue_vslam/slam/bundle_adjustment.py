@@ -79,62 +79,56 @@ def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
 
 
 def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarray,
-                  K: Tuple[float, float, float, float], huber: float = 2.45, rounds: int = 2,
-                  max_nfev: int = 12) -> Tuple[np.ndarray, np.ndarray]:
-    """Motion-only BA: the pose (world->camera) minimising Huber reprojection error of fixed
-    points X (N, 3) observed at ideal pixels uv (N, 2); returns pose and inlier mask."""
+                  K: Tuple[float, float, float, float], huber: float = 2.45, rounds: int = 3,
+                  iterations: int = 8) -> Tuple[np.ndarray, np.ndarray]:
+    """Motion-only BA: the pose (world->camera) minimising the Huber reprojection error of fixed
+    points X (N, 3) observed at ideal pixels uv (N, 2) with scale sigma (N,). Iteratively
+    reweighted Gauss-Newton on the 6 pose parameters (a 6x6 solve per step, vectorised over
+    the points), then outliers (chi2 > 5.99) are set aside and the inliers refined again, as
+    ORB-SLAM's pose optimisation does. Returns the pose and the inlier mask."""
     fx, fy, cx, cy = K
+    X = np.asarray(X, dtype=np.float64)
+    uv = np.asarray(uv, dtype=np.float64)
+    inv_sigma = 1.0 / np.asarray(sigma, dtype=np.float64)
     inlier = np.ones(len(X), dtype=bool)
-    T = T0.copy()
-    w_all = 1.0 / sigma
+    R, t = T0[:3, :3].copy(), T0[:3, 3].copy()
+    huber2 = huber * huber
     for _ in range(rounds):
         idx = np.flatnonzero(inlier)
         if len(idx) < 6:
             break
-        Xi, uvi, wi = X[idx], uv[idx], w_all[idx]
-        R0, t0 = T[:3, :3], T[:3, 3]
-        Pc0 = Xi @ R0.T + t0
-
-        def cam(x):
-            Rx = so3_exp(x[:3])
-            return Pc0 @ Rx.T + x[3:]
-
-        def fun(x):
-            Pc = cam(x)
+        Xi, uvi, wi = X[idx], uv[idx], inv_sigma[idx]
+        for _ in range(iterations):
+            Pc = Xi @ R.T + t
             z = np.maximum(Pc[:, 2], 1e-6)
-            ru = (fx * Pc[:, 0] / z + cx - uvi[:, 0]) * wi
-            rv = (fy * Pc[:, 1] / z + cy - uvi[:, 1]) * wi
-            return np.concatenate([ru, rv])
-
-        def jac(x):
-            Pc = cam(x)
-            px, py = Pc[:, 0], Pc[:, 1]
-            z = np.maximum(Pc[:, 2], 1e-6)
-            iz, iz2 = 1.0 / z, 1.0 / (z * z)
-            n = len(Pc)
-            J = np.zeros((2 * n, 6))
-            # d(Pc)/d(w) = -[Pc]x, d(Pc)/dv = I
-            du = np.stack([fx * iz, np.zeros(n), -fx * px * iz2], axis=1) * wi[:, None]
-            dv = np.stack([np.zeros(n), fy * iz, -fy * py * iz2], axis=1) * wi[:, None]
-            for J_rows, d in ((J[:n], du), (J[n:], dv)):
-                # d . (-[P]x) = cross(P, d)  (row vector times -skew(P))
-                J_rows[:, :3] = np.cross(Pc, d)
-                J_rows[:, 3:] = d
-            return J
-
-        res = least_squares(fun, np.zeros(6), jac=jac, loss="huber", f_scale=huber,
-                            method="trf", max_nfev=max_nfev, x_scale=1.0)
-        x = res.x
-        Rx = so3_exp(x[:3])
-        T = np.eye(4)
-        T[:3, :3] = Rx @ R0
-        T[:3, 3] = Rx @ t0 + x[3:]
-        Pc = X @ T[:3, :3].T + T[:3, 3]
+            iz = 1.0 / z
+            ru = (fx * Pc[:, 0] * iz + cx - uvi[:, 0]) * wi
+            rv = (fy * Pc[:, 1] * iz + cy - uvi[:, 1]) * wi
+            e2 = ru * ru + rv * rv
+            w = np.where(e2 <= huber2, 1.0, huber / np.sqrt(np.maximum(e2, 1e-12)))
+            du = np.stack([fx * iz, np.zeros_like(iz), -fx * Pc[:, 0] * iz * iz], axis=1) * wi[:, None]
+            dv = np.stack([np.zeros_like(iz), fy * iz, -fy * Pc[:, 1] * iz * iz], axis=1) * wi[:, None]
+            Ju = np.concatenate([np.cross(Pc, du), du], axis=1)  # d r / d(rotation, translation)
+            Jv = np.concatenate([np.cross(Pc, dv), dv], axis=1)
+            H = (Ju * w[:, None]).T @ Ju + (Jv * w[:, None]).T @ Jv
+            g = (Ju * (w * ru)[:, None]).sum(axis=0) + (Jv * (w * rv)[:, None]).sum(axis=0)
+            H[np.diag_indices(6)] += 1e-9 + 1e-6 * np.diag(H)
+            try:
+                step = -np.linalg.solve(H, g)
+            except np.linalg.LinAlgError:
+                break
+            Rx = so3_exp(step[:3])
+            R, t = Rx @ R, Rx @ t + step[3:]
+            if np.abs(step).max() < 1e-7:
+                break
+        Pc = X @ R.T + t
         z = Pc[:, 2]
         zs = np.where(z > 1e-6, z, 1e-6)
         e2 = (((fx * Pc[:, 0] / zs + cx - uv[:, 0]) ** 2 + (fy * Pc[:, 1] / zs + cy - uv[:, 1]) ** 2)
-              * w_all ** 2)
+              * inv_sigma ** 2)
         inlier = (e2 < CHI2_2D) & (z > 0)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
     return T, inlier
 
 

@@ -43,7 +43,9 @@ class KeyframePolicy:
         if reference is not None:
             pids = reference.valid_points()
             pids = pids[mp.alive[pids]]
-            n_ref = int(sum(1 for pid in pids if len(mp.obs[pid]) >= 2)) if len(pids) < 4000 else len(pids)
+            # as ORB-SLAM: the reference's points seen by 3 keyframes (2 while the map has 2)
+            min_obs = 3 if len(mp.keyframes) > 2 else 2
+            n_ref = int(sum(1 for pid in pids if len(mp.obs[pid]) >= min_obs))
             if n_ref > 0 and n_tracked < p.kf_min_tracked_ratio * n_ref:
                 out.append("tracked_ratio")
         if frame.index - last_kf.frame_index >= p.kf_max_frames:

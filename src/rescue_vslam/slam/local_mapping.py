@@ -3,17 +3,47 @@ triangulation of new points with covisible keyframes (epipolar check, parallax, 
 fusion of neighbours' points, local bundle adjustment over a sliding window (GTSAM, Huber; in a
 worker process when threaded), and culling of redundant keyframes."""
 
+import threading
 from typing import Callable, List, Optional
 
+import cv2
 import numpy as np
 
 from .bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
 from .camera import PinholeCamera
-from .features import match_knn_ratio
 from .geometry import parallax_deg, skew, triangulate
 from .keyframes import median_depth
 from .map import KeyFrame, KeyFrameView, Map
 from .tracking import search_by_projection
+
+
+def search_for_triangulation(kf1, kf2, free1: np.ndarray, free2: np.ndarray, F: np.ndarray,
+                             max_hamming: int, ratio: float):
+    """Matches between unmatched keypoints of two keyframes, each searched only along its
+    epipolar line (within the 95 % band of the second keypoint's scale) and best against
+    second best among those candidates; one match per keypoint. Returns (idx1, idx2)."""
+    empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    if len(free1) == 0 or len(free2) == 0:
+        return empty
+    x1 = np.c_[kf1.uv[free1], np.ones(len(free1))]
+    lines = x1 @ F.T
+    lines /= np.maximum(np.hypot(lines[:, 0], lines[:, 1]), 1e-12)[:, None]
+    x2 = np.c_[kf2.uv[free2], np.ones(len(free2))]
+    dist = lines.astype(np.float32) @ x2.T.astype(np.float32)
+    np.abs(dist, out=dist)
+    band = (np.sqrt(3.84) * kf2.sigma[free2]).astype(np.float32)
+    mask = (dist < band[None, :]).view(np.uint8)
+    d, nn = cv2.batchDistance(kf1.desc[free1], kf2.desc[free2], cv2.CV_32S,
+                              normType=cv2.NORM_HAMMING, K=2, mask=mask)
+    best, second = d[:, 0].astype(np.int64), d[:, 1].astype(np.int64)
+    ok = (nn[:, 0] >= 0) & (best <= max_hamming) & ((nn[:, 1] < 0) | (best < ratio * second))
+    a = np.flatnonzero(ok)
+    b = nn[a, 0].astype(np.int64)
+    # one match per keypoint of kf2: the closest descriptor
+    order = np.lexsort((a, best[a]))
+    _, first = np.unique(b[order], return_index=True)
+    keep = order[first]
+    return free1[a[keep]], free2[b[keep]]
 
 
 class LocalMapper:
@@ -30,6 +60,7 @@ class LocalMapper:
         self.recent_points = []  # type: List[np.ndarray]
         self.protected = set()  # type: set
         self.n_ba = 0
+        self.background = None  # type: Optional[BackgroundBa]
 
     # ---- the whole step ----
     def process(self, kf: KeyFrame, run_ba: bool = True) -> None:
@@ -44,7 +75,10 @@ class LocalMapper:
                 self.recent_points.append(new)
                 self.fuse(kf)
         if run_ba:
-            self.local_ba(kf)
+            if self.background is not None:
+                self.background.request(kf)
+            else:
+                self.local_ba(kf)
         with mp.lock:
             with self.timers.time("mapping"):
                 self.cull_keyframes(kf)
@@ -87,23 +121,14 @@ class LocalMapper:
             f2 = np.flatnonzero(nb.point_ids < 0)
             if len(f1) < 10 or len(f2) < 10:
                 continue
-            pairs = match_knn_ratio(kf.desc[f1], nb.desc[f2], min(self.p.match_ratio, 0.7),
-                                    min(self.p.match_max_hamming, 64), mutual=True)
-            if len(pairs) == 0:
-                continue
-            i1, i2 = f1[pairs[:, 0]], f2[pairs[:, 1]]
-            # epipolar constraint from the two poses
             R2, t2 = nb.T_cw[:3, :3], nb.T_cw[:3, 3]
             R21 = R2 @ R1.T
             t21 = t2 - R21 @ t1
-            F = np.linalg.inv(K).T @ skew(t21) @ R21 @ np.linalg.inv(K)
-            x1 = np.c_[kf.uv[i1], np.ones(len(i1))]
-            x2 = np.c_[nb.uv[i2], np.ones(len(i2))]
-            l2 = x1 @ F.T
-            d2 = np.sum(l2 * x2, axis=1) ** 2 / (l2[:, 0] ** 2 + l2[:, 1] ** 2 + 1e-12)
-            s2 = nb.sigma[i2] ** 2
-            ok = d2 < 3.84 * s2
-            i1, i2 = i1[ok], i2[ok]
+            Kinv = np.linalg.inv(K)
+            F = Kinv.T @ skew(t21) @ R21 @ Kinv
+            i1, i2 = search_for_triangulation(kf, nb, f1, f2, F,
+                                              self.p.triangulation_max_hamming,
+                                              self.p.triangulation_ratio)
             if len(i1) == 0:
                 continue
             # linear triangulation in normalised coordinates (pixel-unit DLT is badly scaled)
@@ -231,12 +256,15 @@ class LocalMapper:
             if len(pts) < 10 or fixed.all():
                 return
             points = mp.pos[pts].copy()
+            version = mp.correction_version
         with self.timers.time("local_ba"):
             new_poses, new_pts, _, _ = self.ba_runner(
                 poses, fixed, points, obs_kf, obs_pt, uv, sigma, self.K4, self.p.ba_huber_px,
                 iterations or self.p.ba_iterations)
         self.n_ba += 1
         with mp.lock:
+            if mp.correction_version != version:
+                return  # a loop correction moved the map meanwhile: this result is stale
             for i, k in enumerate(kfs):
                 if not fixed[i] and not k.bad:
                     k.T_cw = new_poses[i]
@@ -269,3 +297,54 @@ class LocalMapper:
                 mp.set_bad(nb, parents[0])
                 if self.database is not None:
                     self.database.erase(nb.id)
+
+
+class BackgroundBa:
+    """Local BA for the newest keyframe on a thread of its own (the optimiser itself runs in
+    the worker process), so local mapping goes on with the next keyframe meanwhile. A keyframe
+    that arrives while a BA runs replaces any older waiting request (ORB-SLAM likewise
+    abandons a BA when a new keyframe comes)."""
+
+    def __init__(self, mapper: LocalMapper) -> None:
+        self.mapper = mapper
+        self._cond = threading.Condition()
+        self._request = None  # type: Optional[KeyFrame]
+        self._busy = False
+        self._stop = False
+        self.error = None  # type: Optional[BaseException]
+        self._thread = threading.Thread(target=self._loop, name="local-ba", daemon=True)
+        self._thread.start()
+
+    def request(self, kf: KeyFrame) -> None:
+        with self._cond:
+            self._request = kf
+            self._cond.notify_all()
+
+    def wait_idle(self) -> None:
+        with self._cond:
+            while self._request is not None or self._busy:
+                self._cond.wait()
+
+    def close(self) -> None:
+        with self._cond:
+            self._stop = True
+            self._cond.notify_all()
+        self._thread.join(timeout=30)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while self._request is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                kf, self._request, self._busy = self._request, None, True
+            try:
+                if not kf.bad:
+                    self.mapper.local_ba(kf)
+            except BaseException as exc:  # surfaced by SlamSystem.finish()
+                self.error = exc
+            finally:
+                with self._cond:
+                    self._busy = False
+                    self._cond.notify_all()

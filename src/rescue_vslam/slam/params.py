@@ -74,6 +74,8 @@ CHECKS = {
     "covisible_keyframes": _int_min(1),
     "triangulation_neighbours": _int_min(1),
     "min_triangulation_parallax_deg": _range(0.0, 90.0),
+    "triangulation_max_hamming": _int_min(1),
+    "triangulation_ratio": _range(0.0, 1.0, lo_open=True),
     "ba_window": _int_min(2),
     "ba_fixed": _int_min(1),
     "ba_iterations": _int_min(1),
@@ -85,7 +87,9 @@ CHECKS = {
     "loop_min_score": _range(0.0, 1.0),
     "loop_consistency": _int_min(1),
     "loop_min_inliers": _int_min(6),
+    "final_global_ba": _bool,
     "threaded": _bool,
+    "local_mapping_thread": _bool,
 }
 KEYS = tuple(CHECKS)
 

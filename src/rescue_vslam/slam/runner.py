@@ -4,13 +4,15 @@ atomically once everything has succeeded."""
 
 import os
 import time
-from typing import Any, Dict, Mapping, Optional
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, Dict, Iterator, Mapping, Optional, Tuple
 
 import numpy as np
 
 from ..errors import InputError
 from .camera import load_calibration, scale_for_size
-from .evaluation import evaluate_against_kitti, read_kitti_poses
+from .features import Frame
+from .evaluation import ate, evaluate_against_kitti, read_kitti_poses
 from .export import atomic_write, ply_text, tum_text
 from .params import load_params
 from .place_recognition import Vocabulary
@@ -42,8 +44,8 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     t_start = time.perf_counter()
     n = 0
     try:
-        for i, img in frames.frames():
-            system.process(img, i / fps)
+        for frame in prefetched_frames(system, frames.frames(), fps):
+            system.process_frame(frame)
             n += 1
         t_loop = time.perf_counter()
         system.finish()
@@ -77,7 +79,6 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         gt_xyz = None
         if gt_poses is not None and ev is not None:
             idx = [i for i, _, _ in traj if i < len(gt_poses)]
-            from .evaluation import ate
             res = ate(est[: len(idx)], gt_poses[idx, :3, 3])
             est = res.scale * est @ res.R.T + res.t
             kxyz = res.scale * kxyz @ res.R.T + res.t
@@ -89,6 +90,27 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     if keep_system:
         summary["system"] = system
     return summary
+
+
+def prefetched_frames(system: SlamSystem, images: Iterator[Tuple[int, np.ndarray]], fps: float
+                      ) -> Iterator[Frame]:
+    """The frames of ``images`` with their features, the next image read and extracted in a
+    second thread while the caller tracks the current one (OpenCV releases the GIL)."""
+    def read_next() -> Optional[Frame]:
+        item = next(images, None)
+        if item is None:
+            return None
+        i, img = item
+        return system.extract(img, i / fps)
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="features") as pool:
+        pending = pool.submit(read_next)
+        while True:
+            frame = pending.result()
+            if frame is None:
+                return
+            pending = pool.submit(read_next)
+            yield frame
 
 
 def summary_line(summary: Mapping[str, Any]) -> str:

@@ -1,7 +1,10 @@
-"""The SLAM system: tracking in the caller's thread; local mapping and loop closing in a
-background thread, with bundle adjustment in a worker process (GTSAM holds the GIL while it
-optimises, so a thread alone would stall tracking). ``threaded: false`` runs everything in
-the caller's thread, step by step, for deterministic tests."""
+"""The SLAM system. Tracking and local mapping in the caller's thread; with ``threaded``,
+local bundle adjustment runs in a worker process fed by a background thread (GTSAM holds the
+GIL while it optimises, so in a thread it would stall tracking), and callers may extract the
+next image's features in another thread (:meth:`extract`; OpenCV releases the GIL).
+``local_mapping_thread`` moves local mapping and loop closing into a thread of their own as
+well. ``threaded: false`` runs everything in the caller's thread, step by step, for
+deterministic tests."""
 
 import queue
 import threading
@@ -16,11 +19,11 @@ from .features import Frame, OrbExtractor
 from .geometry import inv_T
 from .initialisation import Initialiser
 from .keyframes import KeyframePolicy, median_depth
-from .local_mapping import LocalMapper
+from .local_mapping import BackgroundBa, LocalMapper
 from .loop_closure import LoopCloser
 from .map import KeyFrame, Map
 from .place_recognition import KeyframeDatabase, Vocabulary
-from .timing import StageTimers
+from .timing import StageTimers, limit_blas_threads
 from .tracking import Tracker, TrackingState
 
 
@@ -29,6 +32,7 @@ class SlamSystem:
                  seed: int = 0) -> None:
         self.camera = camera
         self.p = params
+        limit_blas_threads(1)
         self.timers = StageTimers()
         self.map = Map(scale_factor=params.orb_scale_factor, n_levels=params.orb_levels)
         self.extractor = OrbExtractor(params.orb_features, params.orb_scale_factor,
@@ -46,6 +50,8 @@ class SlamSystem:
             ba_runner = self.executor
         self.mapper = LocalMapper(camera, self.map, params, self.timers, self.vocabulary,
                                   self.database, ba_runner)
+        if params.threaded:
+            self.mapper.background = BackgroundBa(self.mapper)
         self.loop_closer = LoopCloser(camera, self.map, params, self.timers, self.vocabulary,
                                       self.database, seed) if params.loop_closure else None
         self.state = TrackingState.INITIALISING
@@ -55,21 +61,23 @@ class SlamSystem:
         self.init_frame = None  # type: Optional[int]
         self.relocalisations = []  # type: List[int]
         self.n_frames = 0
+        self._n_extracted = 0
         self._queue = queue.Queue()  # type: queue.Queue
         self._busy = threading.Event()
         self._thread = None  # type: Optional[threading.Thread]
         self._error = None  # type: Optional[BaseException]
         self._version = 0
         self._must_wait = False
-        if params.threaded:
+        if params.threaded and params.local_mapping_thread:
             self._thread = threading.Thread(target=self._mapping_loop, name="local-mapping",
                                             daemon=True)
             self._thread.start()
 
     # ---- background work ----
     def _mapping_step(self, kf: KeyFrame) -> None:
-        # like ORB-SLAM: bundle adjustment only once no newer keyframe waits
-        self.mapper.process(kf, run_ba=self._queue.empty())
+        # like ORB-SLAM: bundle adjustment only once no newer keyframe waits (in the background
+        # when threaded, where a newer keyframe's request replaces a waiting one)
+        self.mapper.process(kf, run_ba=self.mapper.background is not None or self._queue.empty())
         if self.loop_closer is not None:
             self.loop_closer.process(kf)
 
@@ -96,12 +104,24 @@ class SlamSystem:
     # ---- per frame ----
     def process(self, image: np.ndarray, timestamp: float) -> Optional[np.ndarray]:
         """Track one image; the camera-to-world pose (4x4) or None."""
+        return self.process_frame(self.extract(image, timestamp))
+
+    def extract(self, image: np.ndarray, timestamp: float) -> Frame:
+        """The image's ORB features (OpenCV releases the GIL: a caller may extract the next
+        image in another thread while this one is tracked). Call in frame order."""
+        index = self._n_extracted
+        self._n_extracted += 1
+        with self.timers.time("features"):
+            return self.extractor.extract(image, self.camera, index, timestamp)
+
+    def process_frame(self, frame: Frame) -> Optional[np.ndarray]:
+        """Track one frame from :meth:`extract`; the camera-to-world pose (4x4) or None."""
+        bg = self.mapper.background
+        if self._error is None and bg is not None and bg.error is not None:
+            self._error = bg.error
         if self._error is not None:
             raise self._error
-        index = self.n_frames
         self.n_frames += 1
-        with self.timers.time("features"):
-            frame = self.extractor.extract(image, self.camera, index, timestamp)
         ok = False
         if self.state == TrackingState.INITIALISING:
             ok = self._initialise(frame)
@@ -113,7 +133,7 @@ class SlamSystem:
                 if not ok:
                     ok = self._relocalise(frame)
                     if ok:
-                        self.relocalisations.append(index)
+                        self.relocalisations.append(frame.index)
                 self.state = TrackingState.TRACKING if ok else TrackingState.LOST
                 if ok:
                     self._record(frame)
@@ -229,7 +249,7 @@ class SlamSystem:
         frame.T_rel = np.eye(4)
         self.frames[-1] = (frame.index, frame.timestamp, kf.id, np.eye(4))
         self.policy.on_new_keyframe(kf, mp)
-        if self.p.threaded:
+        if self._thread is not None:
             if not self.mapper_idle() and self.tracker.n_inliers < 4 * self.p.min_tracked_points:
                 self._must_wait = True
             self._queue.put(kf)
@@ -243,11 +263,29 @@ class SlamSystem:
             self._queue.put(None)
             self._thread.join()
             self._thread = None
+        self._stop_background_ba()
+        if self._error is None and self.p.final_global_ba \
+                and self.last_kf is not None:
+            self.global_ba()
         if self.executor is not None:
             self.executor.close()
             self.executor = None
         if self._error is not None:
             raise self._error
+
+    def global_ba(self, iterations: int = 20) -> None:
+        """Bundle adjustment of every good keyframe and point (the end of a run)."""
+        with self.timers.time("global_ba"):
+            self.mapper.local_ba(self.last_kf, all_keyframes=True, iterations=iterations)
+
+    def _stop_background_ba(self) -> None:
+        bg = self.mapper.background
+        if bg is not None:
+            bg.wait_idle()
+            bg.close()
+            self.mapper.background = None
+            if bg.error is not None and self._error is None:
+                self._error = bg.error
 
     def close(self) -> None:
         """Stop the background work (also after an error); never raises."""
@@ -255,6 +293,9 @@ class SlamSystem:
             self._queue.put(None)
             self._thread.join(timeout=30)
             self._thread = None
+        if self.mapper.background is not None:
+            self.mapper.background.close()
+            self.mapper.background = None
         if self.executor is not None:
             self.executor.close()
             self.executor = None

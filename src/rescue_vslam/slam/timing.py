@@ -36,3 +36,32 @@ class StageTimers:
         with self._lock:
             return {k: {"total_s": round(v, 4), "calls": self.count[k]}
                     for k, v in sorted(self.total.items())}
+
+
+def limit_blas_threads(n: int = 1) -> int:
+    """Ask an already loaded OpenBLAS for ``n`` threads (what threadpoolctl does). Our linear
+    algebra is on small matrices, where OpenBLAS's thread hand-off costs more than it gives, and
+    with tracking, feature extraction and mapping in parallel threads its threads fought them
+    (a 6x6 solve took 0.5 ms instead of 0.01 ms). Returns how many libraries were told."""
+    import ctypes
+    import os
+    told = 0
+    try:
+        with open("/proc/self/maps") as f:
+            mapped = set(line.split()[-1] for line in f if "/" in line)
+    except OSError:
+        return 0
+    # e.g. Debian's /usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3
+    paths = sorted(p for p in mapped if "openblas" in p.lower() and ".so" in os.path.basename(p))
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("openblas_set_num_threads", "goto_set_num_threads"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn(int(n))
+                told += 1
+                break
+    return told
