@@ -320,6 +320,10 @@ class BackgroundBa:
             self._request = kf
             self._cond.notify_all()
 
+    def idle(self) -> bool:
+        with self._cond:
+            return self._request is None and not self._busy
+
     def wait_idle(self) -> None:
         with self._cond:
             while self._request is not None or self._busy:

@@ -96,7 +96,11 @@ class SlamSystem:
                 self._queue.task_done()
 
     def mapper_idle(self) -> bool:
-        return self._queue.empty() and not self._busy.is_set()
+        """No keyframe waits for local mapping and no local BA runs (ORB-SLAM's "local mapping
+        accepts keyframes"): when busy, new keyframes are held back unless tracking is weak."""
+        bg = self.mapper.background
+        return (self._queue.empty() and not self._busy.is_set()
+                and (bg is None or bg.idle()))
 
     def mapper_queue(self) -> int:
         return self._queue.qsize()
