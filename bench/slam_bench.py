@@ -81,25 +81,51 @@ def run(results: Dict[str, Any]) -> None:
         results["slam"] = out
         return
     gt = read_kitti_poses(gt_path)
-    s = run_slam(folder, calib, out_dir=None, gt=gt_path)
+    repeats = int(os.environ.get("RESCUE_BENCH_SLAM_REPEATS", "5"))
+
+    def runs(n: int, **overrides: Any):
+        return [run_slam(folder, calib, out_dir=None, gt=gt_path, overrides=overrides or None)
+                for _ in range(n)]
+
+    def spread(xs):
+        return {"median": round(float(np.median(xs)), 4), "min": round(float(np.min(xs)), 4),
+                "max": round(float(np.max(xs)), 4), "all": [round(float(x), 4) for x in xs]}
+
+    default = runs(repeats)
+    order = np.argsort([r["fps"] for r in default])
+    s = default[int(order[len(order) // 2])]  # the median-fps run: its stage split
     n = s["frames"]
     stages = {k: v["total_s"] for k, v in s["stages"].items()}
     out["slam"] = {
-        "ate_rmse_m": round(float(s["ate"]), 4),
-        "fps": round(s["fps"], 2),
+        "runs": len(default),
+        "ate_rmse_m": spread([r["ate"] for r in default]),
+        "fps": spread([r["fps"] for r in default]),
+        "pose_percent": spread([100.0 * r["pose_ratio"] for r in default]),
+        "keyframes": spread([r["keyframes"] for r in default]),
         "fps_including_final_mapping": round(s["fps_including_drain"], 2),
         "startup_s": round(s["startup_s"], 3),
         "frames": n, "frames_with_pose": s["frames_with_pose"],
-        "pose_percent": round(100.0 * s["pose_ratio"], 1),
-        "keyframes": s["keyframes"], "points": s["points"], "loops": s["loops"],
+        "points": s["points"], "loops": s["loops"],
         "rpe_trans_rmse_m": round(float(s["evaluation"]["rpe_trans_rmse"]), 4),
         "stage_seconds_total": {k: round(v, 3) for k, v in sorted(stages.items())},
         "stage_ms_per_frame": {k: round(1000.0 * v / n, 2) for k, v in sorted(stages.items())},
         "threaded": s["threaded"],
-        "note": ("features/matching/pose run in the tracking thread; mapping (triangulation, "
-                 "fusion, culling) and loop detection/correction in the local-mapping thread; "
-                 "local_ba is wall time of the GTSAM worker process seen from that thread"),
+        "note": ("wall time per stage. features: the prefetch thread (overlaps tracking); "
+                 "matching/pose/mapping/loop_detection: the tracking thread; local_ba: the "
+                 "background thread waiting on the GTSAM worker process; global_ba: once at "
+                 "the end (not in fps)"),
     }
+    # the execution designs measured against each other (what config/slam.yaml chose)
+    variants = {}
+    for name, n_runs, ov in (("sync (threaded: false)", 1, {"threaded": False}),
+                             ("mapping thread (local_mapping_thread: true)", 3,
+                              {"local_mapping_thread": True})):
+        rs = runs(n_runs, **ov)
+        variants[name] = {"ate_rmse_m": spread([r["ate"] for r in rs]),
+                          "fps": spread([r["fps"] for r in rs]),
+                          "pose_percent": spread([100.0 * r["pose_ratio"] for r in rs]),
+                          "keyframes": spread([r["keyframes"] for r in rs])}
+    out["slam_variants"] = variants
     vo = baseline_vo(folder, calib)
     vo_ate = _ate(vo["poses"], gt)
     out["baseline_vo"] = {
@@ -108,25 +134,36 @@ def run(results: Dict[str, Any]) -> None:
         "method": "ORB 2000 + BFMatcher Hamming ratio 0.75 + findEssentialMat RANSAC + "
                   "recoverPose, chained with unit steps",
     }
+    med_ate, med_fps = out["slam"]["ate_rmse_m"]["median"], out["slam"]["fps"]["median"]
     out["ratio"] = {
-        "ate_baseline_over_slam": round(vo_ate / max(float(s["ate"]), 1e-9), 2),
-        "fps_slam_over_baseline": round(s["fps"] / max(out["baseline_vo"]["fps"], 1e-9), 2),
+        "ate_baseline_over_slam": round(vo_ate / max(med_ate, 1e-9), 2),
+        "fps_slam_over_baseline": round(med_fps / max(out["baseline_vo"]["fps"], 1e-9), 2),
     }
-    out["targets"] = {"ate_le_0.10": bool(s["ate"] <= 0.10),
-                      "pose_ge_90pct": bool(s["pose_ratio"] >= 0.9),
-                      "fps_ge_15": bool(s["fps"] >= 15.0)}
+    out["targets"] = {"ate_le_0.10_every_run": bool(out["slam"]["ate_rmse_m"]["max"] <= 0.10),
+                      "pose_ge_90pct_every_run": bool(out["slam"]["pose_percent"]["min"] >= 90),
+                      "fps_ge_15_every_run": bool(out["slam"]["fps"]["min"] >= 15.0)}
     results["slam"] = out
     _print_table(out)
 
 
 def _print_table(out: Dict[str, Any]) -> None:
     s, b = out["slam"], out["baseline_vo"]
-    print("SLAM benchmark on %s (%d cores)" % (out["sequence"], out["machine"]["cpu_cores"]))
-    print("%-26s %10s %8s %8s" % ("", "ATE [m]", "fps", "pose %"))
-    print("%-26s %10.4f %8.2f %8.1f" % ("rescue_vslam SLAM", s["ate_rmse_m"], s["fps"],
-                                        s["pose_percent"]))
-    print("%-26s %10.4f %8.2f %8.1f" % ("baseline E-matrix VO", b["ate_rmse_m"], b["fps"],
-                                        b["pose_percent"]))
+    print("SLAM benchmark on %s (%d cores), %d runs of the default"
+          % (out["sequence"], out["machine"]["cpu_cores"], s["runs"]))
+    print("%-44s %22s %20s %8s" % ("", "ATE [m] median (range)", "fps median (range)",
+                                   "pose %"))
+
+    def row(name, r):
+        a, f = r["ate_rmse_m"], r["fps"]
+        print("%-44s %8.3f (%.3f-%.3f) %7.1f (%.1f-%.1f) %8.1f"
+              % (name, a["median"], a["min"], a["max"], f["median"], f["min"], f["max"],
+                 r["pose_percent"]["min"]))
+
+    row("rescue_vslam SLAM (default)", s)
+    for name, r in out.get("slam_variants", {}).items():
+        row("  " + name, r)
+    print("%-44s %8.3f %13s %7.1f %14s %8.1f" % ("baseline E-matrix VO", b["ate_rmse_m"], "",
+                                                  b["fps"], "", b["pose_percent"]))
     print("ratio: ATE baseline/SLAM %.2f, fps SLAM/baseline %.2f"
           % (out["ratio"]["ate_baseline_over_slam"], out["ratio"]["fps_slam_over_baseline"]))
     print("ms per frame by stage: " + ", ".join("%s %.1f" % kv

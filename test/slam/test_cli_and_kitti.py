@@ -107,16 +107,17 @@ def test_module_cli_exit_2_one_line(tmp_path):
 
 
 @needs_kitti
-def test_kitti_pose_ratio_and_ate():
-    """The real KITTI 06 frames 0-50, synchronous mode (deterministic; the threaded default
-    varies run to run with thread timing). The issue's target is 0.10 m; this bound is what the
-    pipeline reliably reaches today (measured 0.53 m sync, 0.19-0.40 m threaded) and still
-    well below the frame-to-frame essential-matrix VO baseline (1.24 m in bench/slam_bench.py)."""
+@pytest.mark.parametrize("threaded, bound", [(False, 0.15), (True, 0.25)])
+def test_kitti_pose_ratio_and_ate(threaded, bound):
+    """The real KITTI 06 frames 0-50. Synchronous mode is deterministic (0.107 m today); the
+    threaded default varies with thread timing (0.056-0.122 m over 10 runs on this machine), so
+    its bound leaves room for that. The issue's target is 0.10 m; the frame-to-frame
+    essential-matrix VO baseline gets 1.2 m (bench/slam_bench.py)."""
     from rescue_vslam.slam.runner import run_slam
     s = run_slam(os.path.join(KITTI, "image_l"), os.path.join(KITTI, "calib.txt"), out_dir=None,
-                 gt=os.path.join(KITTI, "poses.txt"), overrides={"threaded": False})
+                 gt=os.path.join(KITTI, "poses.txt"), overrides={"threaded": threaded})
     assert s["frames"] == 51
     assert s["pose_ratio"] >= 0.9, s["pose_ratio"]
-    assert s["ate"] < 0.7, s["ate"]
+    assert s["ate"] < bound, s["ate"]
     assert s["init_frame"] is not None and s["init_frame"] <= 5
     assert s["keyframes"] >= 5

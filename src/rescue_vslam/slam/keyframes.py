@@ -55,9 +55,10 @@ class KeyframePolicy:
         if frame.index - last_kf.frame_index < 1:
             return []
         if not mapper_idle and frame.index - last_kf.frame_index < p.kf_max_frames:
-            # local mapping is busy: queue at most two keyframes (it skips BA for all but the
-            # newest), or wait for it unless tracking is getting weak
-            weak = n_tracked < 4 * p.min_tracked_points
+            # local mapping (or its BA) is busy: queue at most two keyframes (BA runs for the
+            # newest only), and only for a weak track or a view that changed (tracked ratio,
+            # rotation); weak = under twice the points at which the frame counts as lost
+            weak = n_tracked < 2 * p.min_tracked_points
             if weak:
                 return out  # the system then waits for local mapping rather than get lost
             if queued >= 2 or ("tracked_ratio" not in out and "rotation" not in out):

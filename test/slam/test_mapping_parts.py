@@ -1,0 +1,164 @@
+"""Parts added for speed and accuracy: the epipolar-guided triangulation search, the
+Gauss-Newton pose refinement, the background local BA, prefetched features, one BLAS thread."""
+
+import threading
+from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from rescue_vslam.slam.bundle_adjustment import optimise_pose
+from rescue_vslam.slam.geometry import skew, so3_exp
+from rescue_vslam.slam.local_mapping import BackgroundBa, search_for_triangulation
+from rescue_vslam.slam.runner import prefetched_frames
+from rescue_vslam.slam.timing import limit_blas_threads
+
+K4 = (500.0, 500.0, 320.0, 240.0)
+K = np.array([[K4[0], 0, K4[2]], [0, K4[1], K4[3]], [0, 0, 1.0]])
+
+
+def _project(T, X):
+    Pc = X @ T[:3, :3].T + T[:3, 3]
+    return np.c_[K4[0] * Pc[:, 0] / Pc[:, 2] + K4[2], K4[1] * Pc[:, 1] / Pc[:, 2] + K4[3]], Pc[:, 2]
+
+
+def _pose(w, t):
+    T = np.eye(4)
+    T[:3, :3] = so3_exp(np.asarray(w, dtype=float))
+    T[:3, 3] = t
+    return T
+
+
+def _view(uv, desc, octave=None):
+    octave = np.zeros(len(uv), dtype=np.int64) if octave is None else octave
+    return SimpleNamespace(uv=uv, desc=desc, octave=octave, sigma=1.2 ** octave)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), tx_cm=st.integers(20, 100), tz_cm=st.integers(-50, 50))
+def test_triangulation_search_finds_true_pairs_on_epipolar_lines(seed, tx_cm, tz_cm):
+    rng = np.random.default_rng(seed)
+    tx, tz = tx_cm / 100.0, tz_cm / 100.0
+    n = 150
+    X = np.c_[rng.uniform(-3, 3, n), rng.uniform(-2, 2, n), rng.uniform(4, 12, n)]
+    T1 = np.eye(4)
+    T2 = _pose([0.0, rng.uniform(-0.05, 0.05), 0.0], [-tx, 0.0, tz])
+    uv1, _ = _project(T1, X)
+    uv2, z2 = _project(T2, X)
+    desc = rng.integers(0, 256, (n, 32), dtype=np.uint8)
+    noisy = desc.copy()
+    flips = rng.integers(0, 32, (n, 2))
+    noisy[np.arange(n)[:, None], flips] ^= np.uint8(1)  # a few bits differ between the views
+    # distractors in view 2: other descriptors scattered over the image
+    m = 100
+    uv2_all = np.r_[uv2 + rng.normal(0, 0.3, uv2.shape), rng.uniform([0, 0], [640, 480], (m, 2))]
+    desc2_all = np.r_[noisy, rng.integers(0, 256, (m, 32), dtype=np.uint8)]
+    perm = rng.permutation(n + m)
+    v1 = _view(uv1, desc)
+    v2 = _view(uv2_all[perm], desc2_all[perm])
+    R21 = T2[:3, :3] @ T1[:3, :3].T
+    t21 = T2[:3, 3] - R21 @ T1[:3, 3]
+    Kinv = np.linalg.inv(K)
+    F = Kinv.T @ skew(t21) @ R21 @ Kinv
+    i1, i2 = search_for_triangulation(v1, v2, np.arange(n), np.arange(n + m), F, 50, 0.6)
+    # one to one
+    assert len(np.unique(i1)) == len(i1) and len(np.unique(i2)) == len(i2)
+    # every pair lies in the epipolar band of its second keypoint
+    x1 = np.c_[v1.uv[i1], np.ones(len(i1))]
+    x2 = np.c_[v2.uv[i2], np.ones(len(i2))]
+    lines = x1 @ F.T
+    d = np.abs(np.sum(lines * x2, axis=1)) / np.hypot(lines[:, 0], lines[:, 1])
+    assert np.all(d < np.sqrt(3.84) * v2.sigma[i2] + 1e-9)
+    # the true pairs are found and nothing else
+    true_of = np.argsort(perm)[:n]  # index in view 2 of point k
+    assert np.mean(true_of[i1] == i2) > 0.97
+    assert len(i1) >= 0.9 * np.count_nonzero(z2 > 0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), outlier_pct=st.integers(0, 30))
+def test_pose_refinement_recovers_pose_and_flags_outliers(seed, outlier_pct):
+    rng = np.random.default_rng(seed)
+    outliers = outlier_pct / 100.0
+    n = 200
+    X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(3, 20, n)]
+    T_true = _pose(rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3))
+    uv, _ = _project(T_true, X)
+    uv = uv + rng.normal(0, 0.5, uv.shape)
+    bad = rng.random(n) < outliers
+    uv[bad] += rng.uniform(15, 60, (int(bad.sum()), 2)) * rng.choice([-1, 1], (int(bad.sum()), 2))
+    T0 = _pose(rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3)) @ T_true
+    T, inl = optimise_pose(T0, X, uv, np.ones(n), K4)
+    assert np.linalg.norm(T[:3, 3] - T_true[:3, 3]) < 0.02
+    assert np.degrees(np.arccos(np.clip((np.trace(T[:3, :3].T @ T_true[:3, :3]) - 1) / 2, -1, 1))) < 0.1
+    assert not np.any(inl & bad)
+    assert np.mean(inl[~bad]) > 0.9
+
+
+class _FakeMapper:
+    def __init__(self, fail_on=None):
+        self.release = threading.Event()
+        self.started = threading.Event()
+        self.done = []
+        self.fail_on = fail_on
+
+    def local_ba(self, kf):
+        self.started.set()
+        self.release.wait(5)
+        if kf.id == self.fail_on:
+            raise RuntimeError("optimiser failed")
+        self.done.append(kf.id)
+
+
+def test_background_ba_runs_only_the_newest_waiting_request():
+    mapper = _FakeMapper()
+    bg = BackgroundBa(mapper)
+    try:
+        kfs = [SimpleNamespace(id=i, bad=False) for i in range(4)]
+        bg.request(kfs[0])
+        assert mapper.started.wait(5)  # kf 0 is being optimised
+        assert not bg.idle()
+        for kf in kfs[1:]:
+            bg.request(kf)  # each replaces the one waiting before it
+        mapper.release.set()
+        bg.wait_idle()
+        assert mapper.done == [0, 3]
+        assert bg.idle() and bg.error is None
+    finally:
+        bg.close()
+
+
+def test_background_ba_keeps_the_error_for_the_caller():
+    mapper = _FakeMapper(fail_on=1)
+    mapper.release.set()
+    bg = BackgroundBa(mapper)
+    try:
+        bg.request(SimpleNamespace(id=1, bad=False))
+        bg.wait_idle()
+        assert isinstance(bg.error, RuntimeError)
+    finally:
+        bg.close()
+
+
+def test_prefetched_frames_keep_order_and_extract_in_another_thread():
+    seen = []
+
+    class FakeSystem:
+        def extract(self, image, timestamp):
+            seen.append((threading.current_thread().name, timestamp))
+            return SimpleNamespace(value=int(image[0, 0]), timestamp=timestamp)
+
+    images = ((i, np.full((2, 2), i, dtype=np.uint8)) for i in range(7))
+    frames = list(prefetched_frames(FakeSystem(), images, fps=10.0))
+    assert [f.value for f in frames] == list(range(7))
+    assert [round(f.timestamp, 6) for f in frames] == [round(i / 10.0, 6) for i in range(7)]
+    assert all(name != threading.main_thread().name for name, _ in seen)
+
+
+def test_blas_limited_when_openblas_is_loaded():
+    with open("/proc/self/maps") as f:
+        has_openblas = any("openblas" in line.lower() for line in f)
+    told = limit_blas_threads(1)
+    assert told >= (1 if has_openblas else 0)
+    a = np.random.default_rng(0).normal(size=(6, 6)) + 6 * np.eye(6)
+    assert np.allclose(a @ np.linalg.solve(a, np.ones(6)), 1.0)
