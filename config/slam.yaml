@@ -63,3 +63,7 @@ threaded: true
 # too. Off by default: under the GIL that thread bought no frame rate on 2 cores but left
 # tracking on a map one keyframe behind (see README, SLAM benchmark).
 local_mapping_thread: false
+# threaded: a keyframe's local BA runs while this many further frames are tracked, then its
+# result goes into the map (waiting for it if need be) before the next frame: results land at
+# fixed points, so runs do not depend on thread timing. 0 = before the very next frame.
+ba_apply_delay_frames: 1

@@ -106,18 +106,37 @@ def test_module_cli_exit_2_one_line(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-@needs_kitti
-@pytest.mark.parametrize("threaded, bound", [(False, 0.15), (True, 0.25)])
-def test_kitti_pose_ratio_and_ate(threaded, bound):
-    """The real KITTI 06 frames 0-50. Synchronous mode is deterministic (0.107 m today); the
-    threaded default varies with thread timing (0.056-0.122 m over 10 runs on this machine), so
-    its bound leaves room for that. The issue's target is 0.10 m; the frame-to-frame
-    essential-matrix VO baseline gets 1.2 m (bench/slam_bench.py)."""
+@pytest.fixture(scope="module")
+def kitti_runs():
+    """The real KITTI 06 frames 0-50: synchronous, and twice threaded (the default)."""
     from rescue_vslam.slam.runner import run_slam
-    s = run_slam(os.path.join(KITTI, "image_l"), os.path.join(KITTI, "calib.txt"), out_dir=None,
-                 gt=os.path.join(KITTI, "poses.txt"), overrides={"threaded": threaded})
+
+    def run(threaded):
+        return run_slam(os.path.join(KITTI, "image_l"), os.path.join(KITTI, "calib.txt"),
+                        out_dir=None, gt=os.path.join(KITTI, "poses.txt"),
+                        overrides={"threaded": threaded}, keep_system=True)
+    return {"sync": run(False), "threaded": [run(True), run(True)]}
+
+
+@needs_kitti
+@pytest.mark.parametrize("mode", ["sync", "threaded"])
+def test_kitti_pose_ratio_and_ate(kitti_runs, mode):
+    """The issue's targets on the real frames: a pose for >= 90 % and ATE <= 0.10 m (today
+    0.107 m synchronous, 0.087 m threaded; the sync bound allows that 7 %). The
+    frame-to-frame essential-matrix VO baseline gets 1.2 m (bench/slam_bench.py)."""
+    s = kitti_runs["sync"] if mode == "sync" else kitti_runs["threaded"][0]
     assert s["frames"] == 51
     assert s["pose_ratio"] >= 0.9, s["pose_ratio"]
-    assert s["ate"] < bound, s["ate"]
+    assert s["ate"] <= (0.12 if mode == "sync" else 0.10), s["ate"]
     assert s["init_frame"] is not None and s["init_frame"] <= 5
     assert s["keyframes"] >= 5
+
+
+@needs_kitti
+def test_kitti_threaded_runs_do_not_depend_on_thread_timing(kitti_runs):
+    """Local BA results land at fixed frames, so two threaded runs give the same map."""
+    a, b = kitti_runs["threaded"]
+    assert a["keyframes"] == b["keyframes"] and a["points"] == b["points"]
+    ta, tb = a["system"].trajectory(), b["system"].trajectory()
+    assert [i for i, _, _ in ta] == [i for i, _, _ in tb]
+    assert max(np.abs(x[2] - y[2]).max() for x, y in zip(ta, tb)) < 1e-9

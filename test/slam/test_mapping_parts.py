@@ -5,6 +5,7 @@ import threading
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
@@ -95,47 +96,40 @@ def test_pose_refinement_recovers_pose_and_flags_outliers(seed, outlier_pct):
     assert np.mean(inl[~bad]) > 0.9
 
 
-class _FakeMapper:
-    def __init__(self, fail_on=None):
-        self.release = threading.Event()
-        self.started = threading.Event()
-        self.done = []
-        self.fail_on = fail_on
+def test_background_ba_solves_while_the_caller_goes_on_and_applies_when_collected():
+    release = threading.Event()
+    started = threading.Event()
 
-    def local_ba(self, kf):
-        self.started.set()
-        self.release.wait(5)
-        if kf.id == self.fail_on:
-            raise RuntimeError("optimiser failed")
-        self.done.append(kf.id)
+    def solve(job):
+        started.set()
+        release.wait(5)
+        return ("result of", job)
 
-
-def test_background_ba_runs_only_the_newest_waiting_request():
-    mapper = _FakeMapper()
-    bg = BackgroundBa(mapper)
+    bg = BackgroundBa()
     try:
-        kfs = [SimpleNamespace(id=i, bad=False) for i in range(4)]
-        bg.request(kfs[0])
-        assert mapper.started.wait(5)  # kf 0 is being optimised
+        assert bg.idle() and bg.collect() is None
+        bg.submit("job 1", solve, due_frame=12)
+        assert started.wait(5)
         assert not bg.idle()
-        for kf in kfs[1:]:
-            bg.request(kf)  # each replaces the one waiting before it
-        mapper.release.set()
-        bg.wait_idle()
-        assert mapper.done == [0, 3]
-        assert bg.idle() and bg.error is None
+        assert not bg.due(11) and bg.due(12) and bg.due(13)
+        with pytest.raises(RuntimeError):
+            bg.submit("job 2", solve)  # one at a time: the previous one must be applied first
+        release.set()
+        assert bg.collect() == ("job 1", ("result of", "job 1"))
+        assert bg.idle() and not bg.due(100) and bg.collect() is None
     finally:
         bg.close()
 
 
-def test_background_ba_keeps_the_error_for_the_caller():
-    mapper = _FakeMapper(fail_on=1)
-    mapper.release.set()
-    bg = BackgroundBa(mapper)
+def test_background_ba_error_reaches_the_caller():
+    def solve(job):
+        raise ValueError("optimiser failed")
+
+    bg = BackgroundBa()
     try:
-        bg.request(SimpleNamespace(id=1, bad=False))
-        bg.wait_idle()
-        assert isinstance(bg.error, RuntimeError)
+        bg.submit("job", solve)
+        with pytest.raises(ValueError, match="optimiser failed"):
+            bg.collect()
     finally:
         bg.close()
 

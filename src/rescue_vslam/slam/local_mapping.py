@@ -3,7 +3,7 @@ triangulation of new points with covisible keyframes (epipolar check, parallax, 
 fusion of neighbours' points, local bundle adjustment over a sliding window (GTSAM, Huber; in a
 worker process when threaded), and culling of redundant keyframes."""
 
-import threading
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Optional
 
 import cv2
@@ -65,6 +65,7 @@ class LocalMapper:
     # ---- the whole step ----
     def process(self, kf: KeyFrame, run_ba: bool = True) -> None:
         mp = self.map
+        self.finish_background_ba()
         if self.vocabulary is not None and kf.words is None:
             with self.timers.time("loop_detection"):
                 kf.bow, kf.words = self.vocabulary.bow(kf.desc)
@@ -76,7 +77,10 @@ class LocalMapper:
                 self.fuse(kf)
         if run_ba:
             if self.background is not None:
-                self.background.request(kf)
+                job = self.prepare_ba(kf)
+                if job is not None:
+                    self.background.submit(job, self.solve_ba,
+                                           kf.frame_index + 1 + self.p.ba_apply_delay_frames)
             else:
                 self.local_ba(kf)
         with mp.lock:
@@ -247,36 +251,62 @@ class LocalMapper:
         poses = np.array([k.T_cw for k in kfs])
         return kfs, fixed, pts, poses, obs_kf, obs_pt, obs_idx, uv, sigma
 
-    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None
-                 ) -> None:
+    def prepare_ba(self, kf: KeyFrame, all_keyframes: bool = False,
+                   iterations: Optional[int] = None) -> Optional["BaJob"]:
+        """The BA problem around ``kf`` (the whole map when ``all_keyframes``), copied out of
+        the map; None when there is nothing to optimise."""
         mp = self.map
         with mp.lock:
             data = self.collect_ba(kf, self.p.ba_window, self.p.ba_fixed, all_keyframes)
             kfs, fixed, pts, poses, obs_kf, obs_pt, obs_idx, uv, sigma = data
             if len(pts) < 10 or fixed.all():
-                return
-            points = mp.pos[pts].copy()
-            version = mp.correction_version
+                return None
+            args = (poses, fixed, mp.pos[pts].copy(), obs_kf, obs_pt, uv, sigma, self.K4,
+                    self.p.ba_huber_px, iterations or self.p.ba_iterations)
+            return BaJob(kfs, fixed, pts, obs_idx, args, mp.correction_version)
+
+    def solve_ba(self, job: "BaJob"):
         with self.timers.time("local_ba"):
-            new_poses, new_pts, _, _ = self.ba_runner(
-                poses, fixed, points, obs_kf, obs_pt, uv, sigma, self.K4, self.p.ba_huber_px,
-                iterations or self.p.ba_iterations)
+            return self.ba_runner(*job.args)
+
+    def apply_ba(self, job: "BaJob", result) -> None:
+        """Optimised poses and points back into the map (those still there), and the
+        observations BA found to be outliers removed."""
+        mp = self.map
+        new_poses, new_pts = result[0], result[1]
+        _, fixed, _, obs_kf, obs_pt, uv, sigma = job.args[:7]
         self.n_ba += 1
         with mp.lock:
-            if mp.correction_version != version:
+            if mp.correction_version != job.version:
                 return  # a loop correction moved the map meanwhile: this result is stale
-            for i, k in enumerate(kfs):
+            for i, k in enumerate(job.kfs):
                 if not fixed[i] and not k.bad:
                     k.T_cw = new_poses[i]
+            pts = job.pts
             alive = mp.alive[pts]
             mp.pos[pts[alive]] = new_pts[alive]
             e2, z = reprojection_chi2(new_poses, new_pts, obs_kf, obs_pt, uv, sigma, self.K4)
             bad = np.flatnonzero((e2 > CHI2_2D) | (z <= 0))
             for b in bad.tolist():
                 pid = int(pts[obs_pt[b]])
-                k = kfs[obs_kf[b]]
-                if mp.alive[pid] and mp.obs[pid].get(k.id) == obs_idx[b]:
+                k = job.kfs[obs_kf[b]]
+                if mp.alive[pid] and mp.obs[pid].get(k.id) == job.obs_idx[b]:
                     mp.erase_observation(pid, k)
+
+    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None
+                 ) -> None:
+        job = self.prepare_ba(kf, all_keyframes, iterations)
+        if job is not None:
+            self.apply_ba(job, self.solve_ba(job))
+
+    def finish_background_ba(self) -> None:
+        """Wait for the BA started at the previous keyframe and apply it."""
+        if self.background is None:
+            return
+        with self.timers.time("wait_for_ba"):
+            done = self.background.collect()
+        if done is not None:
+            self.apply_ba(*done)
 
     # ---- keyframes ----
     def cull_keyframes(self, kf: KeyFrame) -> None:
@@ -299,56 +329,46 @@ class LocalMapper:
                     self.database.erase(nb.id)
 
 
+class BaJob:
+    """One BA problem copied out of the map, and what is needed to put its result back."""
+
+    def __init__(self, kfs, fixed, pts, obs_idx, args, version) -> None:
+        self.kfs, self.fixed, self.pts, self.obs_idx = kfs, fixed, pts, obs_idx
+        self.args, self.version = args, version
+
+
 class BackgroundBa:
-    """Local BA for the newest keyframe on a thread of its own (the optimiser itself runs in
-    the worker process), so local mapping goes on with the next keyframe meanwhile. A keyframe
-    that arrives while a BA runs replaces any older waiting request (ORB-SLAM likewise
-    abandons a BA when a new keyframe comes)."""
+    """Local BA pipelined with mapping: the problem of keyframe n is taken from the map right
+    after n is mapped and solved on a thread of its own (the optimiser in the worker process)
+    while tracking goes on; its result goes back into the map when keyframe n+1 is mapped
+    (waiting there if it is not done yet). Results are applied at fixed points of the
+    sequence, so a run does not depend on thread timing."""
 
-    def __init__(self, mapper: LocalMapper) -> None:
-        self.mapper = mapper
-        self._cond = threading.Condition()
-        self._request = None  # type: Optional[KeyFrame]
-        self._busy = False
-        self._stop = False
-        self.error = None  # type: Optional[BaseException]
-        self._thread = threading.Thread(target=self._loop, name="local-ba", daemon=True)
-        self._thread.start()
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="local-ba")
+        self._pending = None  # type: Optional[tuple]
+        self.due_frame = -1
 
-    def request(self, kf: KeyFrame) -> None:
-        with self._cond:
-            self._request = kf
-            self._cond.notify_all()
+    def submit(self, job: BaJob, solve: Callable, due_frame: int = -1) -> None:
+        if self._pending is not None:
+            raise RuntimeError("a local BA is already pending")
+        self._pending = (job, self._pool.submit(solve, job))
+        self.due_frame = due_frame
+
+    def due(self, frame_index: int) -> bool:
+        return self._pending is not None and frame_index >= self.due_frame
 
     def idle(self) -> bool:
-        with self._cond:
-            return self._request is None and not self._busy
+        return self._pending is None or self._pending[1].done()
 
-    def wait_idle(self) -> None:
-        with self._cond:
-            while self._request is not None or self._busy:
-                self._cond.wait()
+    def collect(self) -> Optional[tuple]:
+        """(job, result) of the pending BA once it is done (its error re-raised), or None."""
+        if self._pending is None:
+            return None
+        job, future = self._pending
+        self._pending = None
+        return job, future.result()
 
     def close(self) -> None:
-        with self._cond:
-            self._stop = True
-            self._cond.notify_all()
-        self._thread.join(timeout=30)
-
-    def _loop(self) -> None:
-        while True:
-            with self._cond:
-                while self._request is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-                kf, self._request, self._busy = self._request, None, True
-            try:
-                if not kf.bad:
-                    self.mapper.local_ba(kf)
-            except BaseException as exc:  # surfaced by SlamSystem.finish()
-                self.error = exc
-            finally:
-                with self._cond:
-                    self._busy = False
-                    self._cond.notify_all()
+        self._pending = None
+        self._pool.shutdown(wait=True)

@@ -90,6 +90,7 @@ CHECKS = {
     "final_global_ba": _bool,
     "threaded": _bool,
     "local_mapping_thread": _bool,
+    "ba_apply_delay_frames": _int_min(0),
 }
 KEYS = tuple(CHECKS)
 

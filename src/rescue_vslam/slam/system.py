@@ -51,7 +51,7 @@ class SlamSystem:
         self.mapper = LocalMapper(camera, self.map, params, self.timers, self.vocabulary,
                                   self.database, ba_runner)
         if params.threaded:
-            self.mapper.background = BackgroundBa(self.mapper)
+            self.mapper.background = BackgroundBa()
         self.loop_closer = LoopCloser(camera, self.map, params, self.timers, self.vocabulary,
                                       self.database, seed) if params.loop_closure else None
         self.state = TrackingState.INITIALISING
@@ -96,11 +96,8 @@ class SlamSystem:
                 self._queue.task_done()
 
     def mapper_idle(self) -> bool:
-        """No keyframe waits for local mapping and no local BA runs (ORB-SLAM's "local mapping
-        accepts keyframes"): when busy, new keyframes are held back unless tracking is weak."""
-        bg = self.mapper.background
-        return (self._queue.empty() and not self._busy.is_set()
-                and (bg is None or bg.idle()))
+        """No keyframe waits for the local-mapping thread (always true without that thread)."""
+        return self._queue.empty() and not self._busy.is_set()
 
     def mapper_queue(self) -> int:
         return self._queue.qsize()
@@ -120,12 +117,12 @@ class SlamSystem:
 
     def process_frame(self, frame: Frame) -> Optional[np.ndarray]:
         """Track one frame from :meth:`extract`; the camera-to-world pose (4x4) or None."""
-        bg = self.mapper.background
-        if self._error is None and bg is not None and bg.error is not None:
-            self._error = bg.error
         if self._error is not None:
             raise self._error
         self.n_frames += 1
+        bg = self.mapper.background
+        if bg is not None and bg.due(frame.index):
+            self.mapper.finish_background_ba()
         ok = False
         if self.state == TrackingState.INITIALISING:
             ok = self._initialise(frame)
@@ -285,11 +282,14 @@ class SlamSystem:
     def _stop_background_ba(self) -> None:
         bg = self.mapper.background
         if bg is not None:
-            bg.wait_idle()
-            bg.close()
-            self.mapper.background = None
-            if bg.error is not None and self._error is None:
-                self._error = bg.error
+            try:
+                if self._error is None:
+                    self.mapper.finish_background_ba()
+            except Exception as exc:  # surfaced below, like the mapping thread's errors
+                self._error = exc
+            finally:
+                bg.close()
+                self.mapper.background = None
 
     def close(self) -> None:
         """Stop the background work (also after an error); never raises."""
