@@ -37,8 +37,8 @@ triangulation_neighbours: 3 # covisible keyframes to triangulate new points with
 min_triangulation_parallax_deg: 0.8
 triangulation_max_hamming: 50 # descriptor distance for a new point's match (ORB-SLAM's TH_LOW)
 triangulation_ratio: 0.6    # best/second best among the candidates on the epipolar line
-ba_window: 10               # keyframes optimised by local BA (the new one and its best covisible)
-ba_fixed: 5                 # other keyframes seeing the window's points, held fixed
+ba_window: 7                # keyframes optimised by local BA (the new one and its best covisible)
+ba_fixed: 3                 # other keyframes seeing the window's points, held fixed
 ba_iterations: 10           # Levenberg-Marquardt iterations (GTSAM)
 ba_huber_px: 2.45           # Huber threshold on reprojection error (sqrt(chi2(2, 0.95)))
 redundant_kf_ratio: 0.9     # a keyframe whose points are seen this often elsewhere is culled
