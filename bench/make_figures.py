@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Regenerates the README's pictures in bench/figures/ from a real vtest.avi frame (frame 100)
-with a hand-drawn obstacle mask: ./rescue env python bench/make_figures.py"""
+with a hand-drawn obstacle mask, and the SLAM top view on the KITTI frames:
+./rescue env python bench/make_figures.py"""
 
 import os
 import sys
@@ -47,7 +48,24 @@ def main():
         side = cv2.resize(side, (side.shape[1] * 2 // 3, side.shape[0] * 2 // 3))
         cv2.imwrite(os.path.join(figures, "annotated_frame.jpg"), side, [cv2.IMWRITE_JPEG_QUALITY, 82])
     print("target:", result.sectors[result.target] if result.target is not None else None)
+    slam_figure(figures)
     return 0
+
+
+def slam_figure(figures):
+    """Top view of ./rescue slam on the KITTI frames with the aligned ground truth."""
+    from rescue_vslam.slam.runner import run_slam
+    kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
+    if not os.path.isdir(kitti):
+        print("no KITTI frames in %s: SLAM figure skipped" % kitti, file=sys.stderr)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        s = run_slam(os.path.join(kitti, "image_l"), os.path.join(kitti, "calib.txt"), tmp,
+                     gt=os.path.join(kitti, "poses.txt"))
+        picture = cv2.imread(os.path.join(tmp, "trajectory.png"))
+        cv2.imwrite(os.path.join(figures, "slam_kitti06.jpg"), picture,
+                    [cv2.IMWRITE_JPEG_QUALITY, 85])
+    print("SLAM figure: ATE %.3f m, %.1f fps" % (s["ate"], s["fps"]))
 
 
 if __name__ == "__main__":

@@ -51,7 +51,9 @@ def test_cli_writes_files_and_one_summary_line(small_folder, tmp_path, capsys):
     assert len(t) >= 45
     assert np.allclose(t * 10, np.round(t * 10), atol=1e-6)  # frame index / 10 fps
     assert len(read_ply_points(os.path.join(out, "map_points.ply"))) > 100
-    assert cv2.imread(os.path.join(out, "trajectory.png")) is not None
+    picture = cv2.imread(os.path.join(out, "trajectory.png"))
+    # with --gt: the top view and the error per frame side by side
+    assert picture is not None and picture.shape[1] > 1.8 * picture.shape[0]
 
 
 @pytest.mark.parametrize("case", ["missing", "empty", "unreadable", "sizes", "calib", "badcal",

@@ -77,16 +77,20 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         est = np.array([T[:3, 3] for _, _, T in traj]).reshape(-1, 3)
         kxyz = np.array([T[:3, 3] for _, _, T in kfs]).reshape(-1, 3)
         gt_xyz = None
+        errors = None
         if gt_poses is not None and ev is not None:
             idx = [i for i, _, _ in traj if i < len(gt_poses)]
             res = ate(est[: len(idx)], gt_poses[idx, :3, 3])
             est = res.scale * est @ res.R.T + res.t
             kxyz = res.scale * kxyz @ res.R.T + res.t
             gt_xyz = gt_poses[: n, :3, 3]
+            errors = (np.array(idx), np.linalg.norm(est[: len(idx)] - gt_poses[idx, :3, 3],
+                                                    axis=1))
         atomic_write(os.path.join(out_dir, "trajectory_tum.txt"), tum_text(traj))
         atomic_write(os.path.join(out_dir, "keyframes_tum.txt"), tum_text(kfs))
         atomic_write(os.path.join(out_dir, "map_points.ply"), ply_text(pts))
-        plot_top_view(os.path.join(out_dir, "trajectory.png"), est, gt_xyz, kxyz)
+        plot_top_view(os.path.join(out_dir, "trajectory.png"), est, gt_xyz, kxyz,
+                      errors=errors)
     if keep_system:
         summary["system"] = system
     return summary
