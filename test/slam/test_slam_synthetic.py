@@ -31,6 +31,18 @@ def test_straight_run_ate_small(straight_run, straight_seq):
     assert straight_run.map.n_alive() > 300
 
 
+@pytest.mark.parametrize("mapping_thread", [False, True])
+def test_threaded_straight_run(straight_seq, synthetic_camera, mapping_thread):
+    """The threaded layouts (pipelined BA; and local mapping in its own thread) track the
+    straight run as well as the synchronous one."""
+    system = run_system(straight_seq, synthetic_camera, threaded=True,
+                        local_mapping_thread=mapping_thread)
+    res, idx = trajectory_ate(system, straight_seq.poses)
+    assert len(idx) >= 0.9 * len(straight_seq.poses)
+    assert res.rmse < 0.05 * _path_length(straight_seq.poses), res.rmse
+    assert system.mapper.n_ba >= 2  # local BAs came back from the worker and were applied
+
+
 def test_deterministic_with_fixed_seed(straight_seq, synthetic_camera, straight_run):
     again = run_system(straight_seq, synthetic_camera)
     a = np.array([T for _, _, T in straight_run.trajectory()])

@@ -75,8 +75,8 @@ class SlamSystem:
 
     # ---- background work ----
     def _mapping_step(self, kf: KeyFrame) -> None:
-        # like ORB-SLAM: bundle adjustment only once no newer keyframe waits (in the background
-        # when threaded, where a newer keyframe's request replaces a waiting one)
+        # like ORB-SLAM: bundle adjustment only once no newer keyframe waits for the mapping
+        # thread; pipelined BA (threaded) starts one for every keyframe
         self.mapper.process(kf, run_ba=self.mapper.background is not None or self._queue.empty())
         if self.loop_closer is not None:
             self.loop_closer.process(kf)
@@ -121,7 +121,9 @@ class SlamSystem:
             raise self._error
         self.n_frames += 1
         bg = self.mapper.background
-        if bg is not None and bg.due(frame.index):
+        if bg is not None and self._thread is None and bg.due(frame.index):
+            # the previous keyframe's BA goes into the map at its fixed frame (with a mapping
+            # thread, that thread applies it when it maps the next keyframe)
             self.mapper.finish_background_ba()
         ok = False
         if self.state == TrackingState.INITIALISING:
