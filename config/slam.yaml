@@ -22,6 +22,7 @@ match_max_hamming: 80       # descriptor distance accepted when searching by pro
 match_ratio: 0.8            # best/second-best ratio (initialisation, relocalisation, loops)
 search_radius_motion: 15.0  # px, search window around points predicted by the motion model
 search_radius_local: 4.0    # px, search window for the local map after the first pose fix
+pose_from_seasoned_points: true # final pose fit to points seen by >= 3 keyframes (if >= min_tracked_points)
 min_tracked_points: 30      # fewer inliers than this: the frame is lost
 reloc_min_inliers: 30       # PnP RANSAC inliers to accept a relocalisation
 

@@ -156,3 +156,34 @@ def test_blas_limited_when_openblas_is_loaded():
     assert told >= (1 if has_openblas else 0)
     a = np.random.default_rng(0).normal(size=(6, 6)) + 6 * np.eye(6)
     assert np.allclose(a @ np.linalg.solve(a, np.ones(6)), 1.0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
+    """Points seen by 2 keyframes carry a (here simulated) depth error; with enough points seen
+    by 3 or more, the refit follows those and lands nearer the true pose."""
+    from rescue_vslam.slam.params import load_params
+    from rescue_vslam.slam.timing import StageTimers
+    from rescue_vslam.slam.tracking import Tracker
+    rng = np.random.default_rng(seed)
+    n = 240
+    X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(4, 20, n)]
+    T_true = _pose(rng.normal(0, 0.02, 3), [0.0, 0.0, 1.0])
+    uv, _ = _project(T_true, X)
+    fresh = np.arange(n) < n // 3
+    X_map = X.copy()
+    X_map[fresh] *= 0.93  # two-view points placed 7 % too close (a baseline error)
+    mp = SimpleNamespace(pos=X_map, obs=[{0: 0, 1: 0} if f else {0: 0, 1: 0, 2: 0}
+                                         for f in fresh])
+    camera = SimpleNamespace(fx=K4[0], fy=K4[1], cx=K4[2], cy=K4[3], K=K)
+    tracker = Tracker(camera, mp, load_params(overrides={"threaded": False}), StageTimers())
+    frame = SimpleNamespace(uv=uv, sigma=np.ones(n))
+    pids = kidx = np.arange(n)
+    T_all, _ = optimise_pose(np.eye(4) @ T_true, X_map, uv, np.ones(n), K4)
+    T_refit = tracker._refit_to_seasoned(frame, T_all, pids, kidx)
+    err = lambda T: np.linalg.norm(T[:3, 3] - T_true[:3, 3])  # noqa: E731
+    assert err(T_refit) < 0.2 * err(T_all) + 1e-4
+    # too few seasoned points: the pose is kept as it is
+    mp.obs = [{0: 0, 1: 0}] * (n - 10) + [{0: 0, 1: 0, 2: 0}] * 10
+    assert tracker._refit_to_seasoned(frame, T_all, pids, kidx) is T_all

@@ -65,6 +65,7 @@ CHECKS = {
     "match_ratio": _range(0.0, 1.0, lo_open=True),
     "search_radius_motion": _range(0.0, 1000.0, lo_open=True),
     "search_radius_local": _range(0.0, 1000.0, lo_open=True),
+    "pose_from_seasoned_points": _bool,
     "min_tracked_points": _int_min(6),
     "reloc_min_inliers": _int_min(6),
     "kf_max_translation": _range(0.0, INF, lo_open=True),
