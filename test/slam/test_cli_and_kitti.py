@@ -124,8 +124,8 @@ def kitti_runs():
 @pytest.mark.parametrize("mode", ["sync", "threaded"])
 def test_kitti_pose_ratio_and_ate(kitti_runs, mode):
     """The issue's targets on the real frames: a pose for >= 90 % and ATE <= 0.10 m. Both runs
-    are deterministic: threaded 0.085 m today; synchronous (local BA before the next frame
-    instead of one frame later) 0.113 m, so its bound is 0.12 m. The frame-to-frame
+    are deterministic: threaded 0.038 m today; synchronous (local BA before the next frame
+    instead of one frame later) 0.098 m, so its bound leaves it 0.12 m. The frame-to-frame
     essential-matrix VO baseline gets 1.2 m (bench/slam_bench.py)."""
     s = kitti_runs["sync"] if mode == "sync" else kitti_runs["threaded"][0]
     assert s["frames"] == 51
