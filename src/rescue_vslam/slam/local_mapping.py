@@ -1,7 +1,8 @@
-"""Local mapping for each new keyframe: BoW vector, culling of doubtful recent points,
-triangulation of new points with covisible keyframes (epipolar check, parallax, reprojection),
-fusion of neighbours' points, local bundle adjustment over a sliding window (GTSAM, Huber; in a
-worker process when threaded), and culling of redundant keyframes."""
+"""Local mapping for each new keyframe: BoW vector, culling of doubtful recent points, new
+points from an epipolar-guided search against covisible keyframes (parallax, reprojection and
+scale checks), fusion of neighbours' points, local bundle adjustment over a sliding window
+(GTSAM, Huber; when threaded, pipelined: solved in the worker process while tracking goes on
+and applied at a fixed later frame), and culling of redundant keyframes."""
 
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Optional
