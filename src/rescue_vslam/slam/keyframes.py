@@ -55,7 +55,7 @@ class KeyframePolicy:
         if frame.index - last_kf.frame_index < 1:
             return []
         if not mapper_idle and frame.index - last_kf.frame_index < p.kf_max_frames:
-            # local mapping (or its BA) is busy: queue at most two keyframes (BA runs for the
+            # the local-mapping thread is busy: queue at most two keyframes (BA runs for the
             # newest only), and only for a weak track or a view that changed (tracked ratio,
             # rotation); weak = under twice the points at which the frame counts as lost
             weak = n_tracked < 2 * p.min_tracked_points

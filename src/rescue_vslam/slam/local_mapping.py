@@ -264,7 +264,7 @@ class LocalMapper:
                 return None
             args = (poses, fixed, mp.pos[pts].copy(), obs_kf, obs_pt, uv, sigma, self.K4,
                     self.p.ba_huber_px, iterations or self.p.ba_iterations)
-            return BaJob(kfs, fixed, pts, obs_idx, args, mp.correction_version)
+            return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
     def solve_ba(self, job: "BaJob"):
         with self.timers.time("local_ba"):
@@ -333,17 +333,17 @@ class LocalMapper:
 class BaJob:
     """One BA problem copied out of the map, and what is needed to put its result back."""
 
-    def __init__(self, kfs, fixed, pts, obs_idx, args, version) -> None:
-        self.kfs, self.fixed, self.pts, self.obs_idx = kfs, fixed, pts, obs_idx
-        self.args, self.version = args, version
+    def __init__(self, kfs, pts, obs_idx, args, version) -> None:
+        self.kfs, self.pts, self.obs_idx = kfs, pts, obs_idx
+        self.args, self.version = args, version  # args: local_ba_problem's, fixed flags included
 
 
 class BackgroundBa:
     """Local BA pipelined with mapping: the problem of keyframe n is taken from the map right
     after n is mapped and solved on a thread of its own (the optimiser in the worker process)
-    while tracking goes on; its result goes back into the map when keyframe n+1 is mapped
-    (waiting there if it is not done yet). Results are applied at fixed points of the
-    sequence, so a run does not depend on thread timing."""
+    while tracking goes on; its result goes back into the map at its due frame, or when
+    keyframe n+1 is mapped if that comes first (waiting there if it is not done yet). Results
+    are applied at fixed points of the sequence, so a run does not depend on thread timing."""
 
     def __init__(self) -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="local-ba")
