@@ -19,6 +19,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "src"))
+sys.path.insert(0, HERE)
 
 DATA = os.path.normpath(os.path.join(ROOT, "..", "shared", "data", "kitti06_0000_0050"))
 
@@ -139,11 +140,42 @@ def run(results: Dict[str, Any]) -> None:
         "ate_baseline_over_slam": round(vo_ate / max(med_ate, 1e-9), 2),
         "fps_slam_over_baseline": round(med_fps / max(out["baseline_vo"]["fps"], 1e-9), 2),
     }
+    out["held_out"] = held_out_variants(DATA, os.path.join(ROOT, "out", "bench", "kitti_variants"))
     out["targets"] = {"ate_le_0.10_every_run": bool(out["slam"]["ate_rmse_m"]["max"] <= 0.10),
                       "pose_ge_90pct_every_run": bool(out["slam"]["pose_percent"]["min"] >= 90),
                       "fps_ge_15_every_run": bool(out["slam"]["fps"]["min"] >= 15.0)}
     results["slam"] = out
     _print_table(out)
+
+
+def held_out_variants(src: str, work: str) -> Dict[str, Any]:
+    """Default SLAM and the baseline VO on each variant of the clip (bench/kitti_variants.py):
+    sequences nothing was tuned on. One run each (SLAM results are deterministic)."""
+    import shutil
+    from kitti_variants import VARIANTS, make_variant
+    from rescue_vslam.slam.evaluation import read_kitti_poses
+    from rescue_vslam.slam.runner import run_slam
+    rows = {}
+    for name in VARIANTS:
+        folder = os.path.join(work, name.replace("+", "_"))
+        shutil.rmtree(folder, ignore_errors=True)
+        paths = make_variant(src, name, folder)
+        r = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+        vo = baseline_vo(paths["images"], paths["calib"])
+        rows[name] = {"ate_rmse_m": round(float(r["ate"]), 4), "fps": round(float(r["fps"]), 2),
+                      "pose_percent": round(100.0 * r["pose_ratio"], 1),
+                      "keyframes": r["keyframes"], "frames": r["frames"],
+                      "baseline_vo_ate_rmse_m": round(_ate(vo["poses"],
+                                                           read_kitti_poses(paths["poses"])), 4)}
+        shutil.rmtree(folder, ignore_errors=True)
+    ates = [v["ate_rmse_m"] for v in rows.values()]
+    return {"variants": rows,
+            "ate_mean_m": round(float(np.mean(ates)), 4),
+            "ate_max_m": round(float(np.max(ates)), 4),
+            "meeting_all_targets": sum(1 for v in rows.values() if v["ate_rmse_m"] <= 0.10
+                                       and v["pose_percent"] >= 90 and v["fps"] >= 15),
+            "ate_le_0.10": sum(1 for a in ates if a <= 0.10),
+            "note": "made from kitti06_0000_0050 by bench/kitti_variants.py; never used to tune"}
 
 
 def _print_table(out: Dict[str, Any]) -> None:
@@ -168,6 +200,15 @@ def _print_table(out: Dict[str, Any]) -> None:
           % (out["ratio"]["ate_baseline_over_slam"], out["ratio"]["fps_slam_over_baseline"]))
     print("ms per frame by stage: " + ", ".join("%s %.1f" % kv
                                                 for kv in s["stage_ms_per_frame"].items()))
+    h = out.get("held_out")
+    if h:
+        print("held-out variants of the clip (one run each): ATE [m] | fps | pose %% | VO ATE [m]")
+        for name, v in h["variants"].items():
+            print("  %-22s %6.3f %6.1f %6.1f %8.3f" % (name, v["ate_rmse_m"], v["fps"],
+                                                     v["pose_percent"], v["baseline_vo_ate_rmse_m"]))
+        print("  mean ATE %.3f, max %.3f; ATE <= 0.10 on %d of %d, all three targets on %d"
+              % (h["ate_mean_m"], h["ate_max_m"], h["ate_le_0.10"], len(h["variants"]),
+                 h["meeting_all_targets"]))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,119 @@
+"""The held-out variants of the KITTI clip (bench/kitti_variants.py): their geometry is exact
+(a point seen in the original lands where the transform says in the variant), the folders they
+write read back as the transform says, and SLAM on a few of them stays far from failure."""
+
+import os
+import sys
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from slam_helpers import KITTI
+import synthetic
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+import kitti_variants as kv  # noqa: E402
+
+from rescue_vslam.slam.camera import load_calibration  # noqa: E402
+from rescue_vslam.slam.evaluation import read_kitti_poses  # noqa: E402
+
+W, H = 1226, 370
+K0 = kv.Intrinsics(707.0912, 707.0912, 601.8873, 183.1104)
+
+
+def _project(k, T_wc, X):
+    T_cw = np.linalg.inv(T_wc)
+    Xc = X @ T_cw[:3, :3].T + T_cw[:3, 3]
+    return np.c_[k.fx * Xc[:, 0] / Xc[:, 2] + k.cx, k.fy * Xc[:, 1] / Xc[:, 2] + k.cy]
+
+
+def _expected_pixels(uv, parts):
+    u, v = uv[:, 0].copy(), uv[:, 1].copy()
+    if "mirror" in parts:
+        u = W - 1 - u
+    width = W
+    if "crop" in parts:
+        u -= kv.CROP_PX
+        width -= 2 * kv.CROP_PX
+    if "small" in parts:
+        nw, nh = kv.scaled_size(width, H)
+        u = (u + 0.5) * nw / width - 0.5
+        v = (v + 0.5) * nh / H - 0.5
+    return np.c_[u, v]
+
+
+@settings(max_examples=60, deadline=None)
+@given(yaw=st.floats(-3.0, 3.0), tx=st.floats(-50, 50), tz=st.floats(-50, 50),
+       seed=st.integers(0, 10 ** 6),
+       parts=st.sets(st.sampled_from(["mirror", "crop", "small"])))
+def test_a_world_point_lands_where_the_transform_says(yaw, tx, tz, seed, parts):
+    parts = sorted(parts)
+    T_wc = synthetic.look_pose(np.array([tx, 0.3, tz]), yaw, 0.05)
+    rng = np.random.default_rng(seed)
+    Xc = np.c_[rng.uniform(-8, 8, 20), rng.uniform(-2, 2, 20), rng.uniform(3, 60, 20)]
+    X = Xc @ T_wc[:3, :3].T + T_wc[:3, 3]
+    uv = _project(K0, T_wc, X)
+    k2, w2, h2 = kv.transform_intrinsics(K0, W, H, parts)
+    T2 = kv.transform_pose(T_wc, parts)
+    X2 = X @ kv.MIRROR[:3, :3].T if "mirror" in parts else X
+    assert np.allclose(T2[:3, :3] @ T2[:3, :3].T, np.eye(3)) and np.linalg.det(T2[:3, :3]) > 0
+    assert np.allclose(_project(k2, T2, X2), _expected_pixels(uv, parts), atol=1e-6)
+    exp_w = W - 2 * kv.CROP_PX if "crop" in parts else W
+    assert (w2, h2) == (kv.scaled_size(exp_w, H) if "small" in parts else (exp_w, H))
+
+
+def _fake_kitti(folder, n=6):
+    """A KITTI-style folder: n distinct images (frame number drawn in), poses, P0."""
+    seq = synthetic.make_sequence(synthetic.straight_poses(n), seed=3, noise=0.0)
+    synthetic.write_sequence(seq, folder)
+    return seq
+
+
+def test_make_variant_writes_what_the_transform_says(tmp_path):
+    src = str(tmp_path / "src")
+    seq = _fake_kitti(src)
+    paths = kv.make_variant(src, "reverse+5hz+mirror", str(tmp_path / "v"))
+    files = sorted(os.listdir(paths["images"]))
+    order = kv.frame_order(6, ["reverse", "5hz"])
+    assert order == [5, 3, 1] and len(files) == 3
+    for j, i in enumerate(order):
+        img = cv2.imread(os.path.join(paths["images"], files[j]), cv2.IMREAD_GRAYSCALE)
+        assert np.array_equal(img, seq.images[i][:, ::-1])
+    cam = load_calibration(paths["calib"])
+    assert cam.cx == pytest.approx(synthetic.WIDTH - 1 - synthetic.CX)
+    assert cam.fx == pytest.approx(synthetic.FX)
+    gt = read_kitti_poses(paths["poses"])
+    for j, i in enumerate(order):
+        assert np.allclose(gt[j], kv.MIRROR @ seq.poses[i] @ kv.MIRROR, atol=1e-8)
+
+
+def test_photometric_variant_is_deterministic_and_changes_the_image(tmp_path):
+    src = str(tmp_path / "src")
+    seq = _fake_kitti(src, n=2)
+    a = kv.make_variant(src, "photo", str(tmp_path / "a"))
+    b = kv.make_variant(src, "photo", str(tmp_path / "b"))
+    ia = cv2.imread(os.path.join(a["images"], "000000.png"), cv2.IMREAD_GRAYSCALE)
+    ib = cv2.imread(os.path.join(b["images"], "000000.png"), cv2.IMREAD_GRAYSCALE)
+    assert np.array_equal(ia, ib)
+    assert ia.mean() > seq.images[0].mean() + 10  # gamma 0.6 brightens
+
+
+def test_unknown_variant_part_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="unknown variant part 'upside'"):
+        kv.make_variant(str(tmp_path), "reverse+upside", str(tmp_path / "v"))
+
+
+@pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
+@pytest.mark.parametrize("name", ["reverse", "mirror", "photo"])
+def test_slam_on_held_out_variants_stays_far_from_failure(name, tmp_path):
+    """Sequences nothing was tuned on: pose for >= 90 % of frames and ATE within 2x the
+    0.10 m target (the benchmark reports the exact figures for all ten variants)."""
+    from rescue_vslam.slam.runner import run_slam
+    paths = kv.make_variant(KITTI, name, str(tmp_path / name))
+    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+    assert summary["pose_ratio"] >= 0.9
+    assert summary["ate"] <= 0.20
