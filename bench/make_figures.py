@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Regenerates the README's pictures in bench/figures/ from a real vtest.avi frame (frame 100)
-with a hand-drawn obstacle mask, and the SLAM top view on the KITTI frames:
+with a hand-drawn obstacle mask, and the SLAM top view on the KITTI frames and the
+position error on its held-out variants (bench/kitti_variants.py):
 ./rescue env python bench/make_figures.py"""
 
 import os
@@ -13,6 +14,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "src"))
+sys.path.insert(0, HERE)
 
 from rescue_vslam.config import load_config  # noqa: E402
 from rescue_vslam.modes import annotate, run_image  # noqa: E402
@@ -49,6 +51,7 @@ def main():
         cv2.imwrite(os.path.join(figures, "annotated_frame.jpg"), side, [cv2.IMWRITE_JPEG_QUALITY, 82])
     print("target:", result.sectors[result.target] if result.target is not None else None)
     slam_figure(figures)
+    variants_figure(figures)
     return 0
 
 
@@ -66,6 +69,61 @@ def slam_figure(figures):
         cv2.imwrite(os.path.join(figures, "slam_kitti06.jpg"), picture,
                     [cv2.IMWRITE_JPEG_QUALITY, 85])
     print("SLAM figure: ATE %.3f m, %.1f fps" % (s["ate"], s["fps"]))
+
+
+def variants_figure(figures):
+    """Position error per frame of SLAM on the clip and its held-out variants, over the
+    original KITTI frame number (so the same stretch of road lines up across variants)."""
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from kitti_variants import VARIANTS, frame_order, make_variant, parts_of
+    from rescue_vslam.slam.evaluation import ate, read_kitti_poses
+    from rescue_vslam.slam.runner import run_slam
+    kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
+    if not os.path.isdir(kitti):
+        print("no KITTI frames in %s: variants figure skipped" % kitti, file=sys.stderr)
+        return
+    fig = Figure(figsize=(11, 4.8), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    cmap = __import__("matplotlib").colormaps["tab10"]
+    for k, name in enumerate(("original",) + tuple(VARIANTS)):
+        with tempfile.TemporaryDirectory() as tmp:
+            if name == "original":
+                paths = {"images": os.path.join(kitti, "image_l"),
+                         "calib": os.path.join(kitti, "calib.txt"),
+                         "poses": os.path.join(kitti, "poses.txt")}
+                order = list(range(51))
+            else:
+                paths = make_variant(kitti, name, tmp)
+                order = frame_order(51, parts_of(name))
+            s = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"],
+                         keep_system=True)
+            gt = read_kitti_poses(paths["poses"])
+            traj = s["system"].trajectory()
+        idx = np.array([i for i, _, _ in traj])
+        est = np.array([T[:3, 3] for _, _, T in traj])
+        r = ate(est, gt[idx, :3, 3])
+        err = np.linalg.norm(r.align(est) - gt[idx, :3, 3], axis=1)
+        frames = np.array(order)[idx]
+        sort = np.argsort(frames)
+        style = dict(color="k", lw=2.2) if name == "original" else dict(color=cmap(k % 10), lw=1)
+        ax.plot(frames[sort], err[sort], ".-", ms=3, label="%s (%.3f m)" % (name, r.rmse), **style)
+    ax.axhline(0.10, color="r", ls="--", lw=1)
+    ax.text(0.5, 0.103, "0.10 m target (ATE RMSE)", color="r", fontsize=8)
+    ax.set_xlabel("KITTI 06 frame (the same place in every variant)")
+    ax.set_ylabel("position error after Sim(3) alignment [m]")
+    ax.set_title("SLAM on the clip and on ten held-out variants of it (legend: ATE RMSE)")
+    ax.set_ylim(0, None)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = os.path.join(figures, "slam_variants.png")
+    fig.savefig(path)
+    picture = cv2.imread(path)
+    os.remove(path)
+    cv2.imwrite(os.path.join(figures, "slam_variants.jpg"), picture, [cv2.IMWRITE_JPEG_QUALITY, 85])
+    print("SLAM variants figure written")
 
 
 if __name__ == "__main__":

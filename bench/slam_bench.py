@@ -202,7 +202,7 @@ def _print_table(out: Dict[str, Any]) -> None:
                                                 for kv in s["stage_ms_per_frame"].items()))
     h = out.get("held_out")
     if h:
-        print("held-out variants of the clip (one run each): ATE [m] | fps | pose %% | VO ATE [m]")
+        print("held-out variants of the clip (one run each): ATE [m] | fps | pose % | VO ATE [m]")
         for name, v in h["variants"].items():
             print("  %-22s %6.3f %6.1f %6.1f %8.3f" % (name, v["ate_rmse_m"], v["fps"],
                                                      v["pose_percent"], v["baseline_vo_ate_rmse_m"]))

@@ -40,6 +40,12 @@ def test_ate_known_values():
     res = ate(est, gt)
     assert res.rmse < 1e-9
     assert res.scale == pytest.approx(1 / 0.37)
+    assert np.allclose(res.align(est), gt, atol=1e-9)
+    bumped = est + rng.normal(0, 0.05, est.shape)
+    res_noisy = ate(bumped, gt)
+    errors = np.linalg.norm(res_noisy.align(bumped) - gt, axis=1)
+    assert res_noisy.rmse > 0.01
+    assert np.sqrt(np.mean(errors ** 2)) == pytest.approx(res_noisy.rmse)
     # a known error on one axis survives the alignment partly; without scale it is larger
     noisy = gt.copy()
     noisy[:, 0] += np.where(np.arange(50) % 2 == 0, 0.1, -0.1)

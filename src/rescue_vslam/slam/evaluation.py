@@ -20,6 +20,10 @@ class AteResult(NamedTuple):
     t: np.ndarray
     n: int
 
+    def align(self, xyz: np.ndarray) -> np.ndarray:
+        """Estimated positions (N, 3) moved into the reference frame by the fitted Sim(3)."""
+        return self.scale * np.asarray(xyz) @ self.R.T + self.t
+
 
 def read_kitti_poses(path: str) -> np.ndarray:
     """(N, 4, 4) camera-to-world poses from a KITTI poses.txt (12 numbers per line)."""

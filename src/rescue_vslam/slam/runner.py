@@ -81,8 +81,8 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         if gt_poses is not None and ev is not None:
             idx = [i for i, _, _ in traj if i < len(gt_poses)]
             res = ate(est[: len(idx)], gt_poses[idx, :3, 3])
-            est = res.scale * est @ res.R.T + res.t
-            kxyz = res.scale * kxyz @ res.R.T + res.t
+            est = res.align(est)
+            kxyz = res.align(kxyz)
             gt_xyz = gt_poses[: n, :3, 3]
             errors = (np.array(idx), np.linalg.norm(est[: len(idx)] - gt_poses[idx, :3, 3],
                                                     axis=1))
