@@ -21,10 +21,14 @@ import numpy as np
 
 MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 
-# name -> transforms applied in this order: frame selection, mirror, crop, scale, photometric
+# name -> transforms applied in this order: frame selection, mirror, crop, scale, photometric,
+# dither
 VARIANTS = ("reverse", "mirror", "crop", "small", "photo", "5hz", "reverse+5hz",
             "reverse+mirror", "mirror+crop+photo", "reverse+small+photo")
-KNOWN_PARTS = ("reverse", "mirror", "crop", "small", "photo", "5hz")
+KNOWN_PARTS = ("reverse", "mirror", "crop", "small", "photo", "5hz", "dither")
+# "dither" (+-1 grey level, uniform, seeded) changes nothing a person would see: runs of the same
+# clip with different seeds show how far a single run's ATE is from the typical one
+DITHER_SEEDS = (1, 2, 3, 4, 5)
 CROP_PX = 150        # pixels cut from each side: 1226 -> 926 wide, 82 -> 66 degrees of view
 SMALL_SCALE = 0.75   # 1226x370 -> 920x278
 PHOTO_GAMMA = 0.6    # brighter shadows, flatter highlights
@@ -102,6 +106,8 @@ def transform_image(img: np.ndarray, parts: List[str], rng: np.random.Generator)
         lut = 255.0 * (np.arange(256) / 255.0) ** PHOTO_GAMMA
         noisy = lut[img] + rng.normal(0.0, PHOTO_NOISE, img.shape)
         img = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    if "dither" in parts:
+        img = np.clip(img.astype(np.int16) + rng.integers(-1, 2, img.shape), 0, 255).astype(np.uint8)
     return np.ascontiguousarray(img)
 
 

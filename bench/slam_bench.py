@@ -152,7 +152,7 @@ def held_out_variants(src: str, work: str) -> Dict[str, Any]:
     """Default SLAM and the baseline VO on each variant of the clip (bench/kitti_variants.py):
     sequences nothing was tuned on. One run each (SLAM results are deterministic)."""
     import shutil
-    from kitti_variants import VARIANTS, make_variant
+    from kitti_variants import DITHER_SEEDS, VARIANTS, make_variant
     from rescue_vslam.slam.evaluation import read_kitti_poses
     from rescue_vslam.slam.runner import run_slam
     rows = {}
@@ -169,7 +169,20 @@ def held_out_variants(src: str, work: str) -> Dict[str, Any]:
                                                            read_kitti_poses(paths["poses"])), 4)}
         shutil.rmtree(folder, ignore_errors=True)
     ates = [v["ate_rmse_m"] for v in rows.values()]
+    dither = []
+    for seed in DITHER_SEEDS:
+        folder = os.path.join(work, "dither_%d" % seed)
+        shutil.rmtree(folder, ignore_errors=True)
+        paths = make_variant(src, "dither", folder, seed=seed)
+        r = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+        dither.append({"seed": seed, "ate_rmse_m": round(float(r["ate"]), 4),
+                       "pose_percent": round(100.0 * r["pose_ratio"], 1)})
+        shutil.rmtree(folder, ignore_errors=True)
+    dither_ates = [d["ate_rmse_m"] for d in dither]
     return {"variants": rows,
+            "dither": {"runs": dither, "ate_mean_m": round(float(np.mean(dither_ates)), 4),
+                       "ate_min_m": round(float(np.min(dither_ates)), 4),
+                       "ate_max_m": round(float(np.max(dither_ates)), 4)},
             "ate_mean_m": round(float(np.mean(ates)), 4),
             "ate_max_m": round(float(np.max(ates)), 4),
             "meeting_all_targets": sum(1 for v in rows.values() if v["ate_rmse_m"] <= 0.10
@@ -209,6 +222,9 @@ def _print_table(out: Dict[str, Any]) -> None:
         print("  mean ATE %.3f, max %.3f; ATE <= 0.10 on %d of %d, all three targets on %d"
               % (h["ate_mean_m"], h["ate_max_m"], h["ate_le_0.10"], len(h["variants"]),
                  h["meeting_all_targets"]))
+        d = h["dither"]
+        print("the clip with +-1 grey level of seeded noise, %d seeds: ATE %.3f-%.3f m, mean %.3f"
+              % (len(d["runs"]), d["ate_min_m"], d["ate_max_m"], d["ate_mean_m"]))
 
 
 if __name__ == "__main__":

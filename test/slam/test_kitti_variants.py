@@ -102,6 +102,18 @@ def test_photometric_variant_is_deterministic_and_changes_the_image(tmp_path):
     assert ia.mean() > seq.images[0].mean() + 10  # gamma 0.6 brightens
 
 
+def test_dither_moves_pixels_by_at_most_one_level_and_depends_on_the_seed(tmp_path):
+    src = str(tmp_path / "src")
+    seq = _fake_kitti(src, n=2)
+    got = []
+    for seed in (1, 2):
+        paths = kv.make_variant(src, "dither", str(tmp_path / ("d%d" % seed)), seed=seed)
+        got.append(cv2.imread(os.path.join(paths["images"], "000000.png"), cv2.IMREAD_GRAYSCALE))
+    diff = got[0].astype(int) - seq.images[0].astype(int)
+    assert np.abs(diff).max() == 1 and np.count_nonzero(diff) > diff.size // 2
+    assert not np.array_equal(got[0], got[1])
+
+
 def test_unknown_variant_part_is_refused(tmp_path):
     with pytest.raises(ValueError, match="unknown variant part 'upside'"):
         kv.make_variant(str(tmp_path), "reverse+upside", str(tmp_path / "v"))
