@@ -1,6 +1,9 @@
 import cv2
 import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
 
+from rescue_vslam.errors import InputError
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import OrbExtractor, hamming, hamming_matrix, match_knn_ratio
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, train_vocabulary)
@@ -82,3 +85,53 @@ def test_train_vocabulary_small():
     for w in np.unique(words):
         assert len(np.unique(truth[words == w])) == 1
     assert vocab.idf.shape == (12,)
+
+
+def _hamming_to(desc, words):
+    return np.unpackbits(desc[:, None, :] ^ words[None, :, :], axis=2).sum(axis=2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), n_words=st.integers(4, 60), n_coarse=st.integers(1, 6))
+def test_coarse_assignment_is_the_nearest_word_under_the_nearest_centre(seed, n_words, n_coarse):
+    rng = np.random.default_rng(seed)
+    words = rng.integers(0, 256, (n_words, 32), dtype=np.uint8)
+    coarse = rng.integers(0, 256, (n_coarse, 32), dtype=np.uint8)
+    word_coarse = _hamming_to(words, coarse).argmin(axis=1)
+    vocab = Vocabulary(words, np.ones(n_words), coarse, word_coarse)
+    desc = rng.integers(0, 256, (50, 32), dtype=np.uint8)
+    got = vocab.assign(desc)
+    d_coarse = _hamming_to(desc, coarse)
+    d_words = _hamming_to(desc, words)
+    live = np.unique(word_coarse)  # centres with no word under them are never descended
+    for i, w in enumerate(got.tolist()):
+        c = word_coarse[w]
+        assert d_coarse[i, c] == d_coarse[i, live].min()     # under a nearest centre
+        assert d_words[i, w] == d_words[i, word_coarse == c].min()  # nearest word there
+    flat = Vocabulary(words, np.ones(n_words)).assign(desc)
+    assert np.array_equal(d_words[np.arange(50), flat], d_words.min(axis=1))
+
+
+def test_vocabulary_with_coarse_level_round_trips_and_bad_files_are_refused(tmp_path):
+    rng = np.random.default_rng(0)
+    sets = [rng.integers(0, 256, (300, 32), dtype=np.uint8) for _ in range(3)]
+    vocab = train_vocabulary(sets, k=40, iterations=3, coarse=4)
+    assert vocab.coarse.shape == (4, 32) and set(vocab.word_coarse.tolist()) <= set(range(4))
+    path = str(tmp_path / "v.npz")
+    vocab.save(path)
+    back = Vocabulary.load(path)
+    assert np.array_equal(back.assign(sets[0]), vocab.assign(sets[0]))
+    np.savez(str(tmp_path / "bad.npz"), words=vocab.words, idf=vocab.idf, coarse=vocab.coarse,
+             word_coarse=vocab.word_coarse + 4)
+    with pytest.raises(InputError, match="word_coarse"):
+        Vocabulary.load(str(tmp_path / "bad.npz"))
+    np.savez(str(tmp_path / "half.npz"), words=vocab.words, idf=vocab.idf, coarse=vocab.coarse)
+    with pytest.raises(InputError, match="go together"):
+        Vocabulary.load(str(tmp_path / "half.npz"))
+
+
+def test_shipped_vocabulary_has_a_coarse_level():
+    vocab = Vocabulary.load()
+    assert vocab.coarse is not None and len(vocab.coarse) == 16
+    sizes = np.bincount(vocab.word_coarse, minlength=16)
+    assert sizes.min() > 0 and sizes.max() < len(vocab) // 4  # each descriptor meets < 1/4

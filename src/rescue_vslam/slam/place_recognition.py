@@ -1,6 +1,8 @@
-"""Bag of binary words: a vocabulary of ORB words (k-majority clustering), tf-idf BoW vectors,
-and a keyframe database with an inverted file, so a query only scores the keyframes that
-share words with it instead of scanning every keyframe."""
+"""Bag of binary words: a vocabulary of ORB words (k-majority clustering) with a coarse level
+above them (a descriptor goes to its nearest coarse centre, then to the nearest word under it,
+as DBoW2 descends its tree), tf-idf BoW vectors, and a keyframe database with an inverted
+file, so a query only scores the keyframes that share words with it instead of scanning every
+keyframe."""
 
 import os
 from typing import Dict, Iterable, List, Optional, Tuple
@@ -14,25 +16,45 @@ DEFAULT_VOCABULARY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "d
                                   "orb_vocabulary.npz")
 
 
-class Vocabulary:
-    """Flat vocabulary: words (K, 32) uint8 and idf weights (K,)."""
+def nearest(desc: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Index of the nearest centre (Hamming distance) of each binary descriptor."""
+    if len(desc) == 0:
+        return np.zeros(0, dtype=np.int64)
+    _, idx = cv2.batchDistance(desc, centres, cv2.CV_32S, normType=cv2.NORM_HAMMING, K=1)
+    return idx.ravel().astype(np.int64)
 
-    def __init__(self, words: np.ndarray, idf: np.ndarray) -> None:
+
+class Vocabulary:
+    """Words (K, 32) uint8 and idf weights (K,); with ``coarse`` centres (C, 32) and each
+    word's ``word_coarse`` index (K,), a descriptor is compared with the C centres and the
+    words under its centre only (~K/C) instead of all K words."""
+
+    def __init__(self, words: np.ndarray, idf: np.ndarray, coarse: Optional[np.ndarray] = None,
+                 word_coarse: Optional[np.ndarray] = None) -> None:
         self.words = np.ascontiguousarray(words, dtype=np.uint8)
         self.idf = np.asarray(idf, dtype=np.float64)
-        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
+        self.coarse = None if coarse is None else np.ascontiguousarray(coarse, dtype=np.uint8)
+        self.word_coarse = None if word_coarse is None else np.asarray(word_coarse, np.int64)
+        self._under = []  # type: List[np.ndarray]
+        self._live = np.zeros(0, dtype=np.int64)  # coarse centres with words under them
+        if self.coarse is not None:
+            self._under = [np.flatnonzero(self.word_coarse == c) for c in range(len(self.coarse))]
+            self._live = np.flatnonzero([len(u) > 0 for u in self._under])
 
     def __len__(self) -> int:
         return len(self.words)
 
     def assign(self, desc: np.ndarray) -> np.ndarray:
-        """Word id of each descriptor (nearest word by Hamming distance)."""
-        if len(desc) == 0:
-            return np.zeros(0, dtype=np.int64)
-        matches = self._matcher.match(desc, self.words)
+        """Word id of each descriptor: the nearest word (flat), or the nearest word under the
+        nearest coarse centre (of those with words under them)."""
+        if self.coarse is None or len(desc) == 0:
+            return nearest(desc, self.words)
+        top = self._live[nearest(desc, self.coarse[self._live])]
         out = np.empty(len(desc), dtype=np.int64)
-        for m in matches:
-            out[m.queryIdx] = m.trainIdx
+        for c in np.unique(top).tolist():
+            rows = np.flatnonzero(top == c)
+            under = self._under[c]
+            out[rows] = under[nearest(desc[rows], self.words[under])]
         return out
 
     def bow(self, desc: np.ndarray) -> Tuple[Dict[int, float], np.ndarray]:
@@ -63,7 +85,9 @@ class Vocabulary:
 
     def save(self, path: str) -> None:
         tmp = path + ".tmp.npz"
-        np.savez_compressed(tmp, words=self.words, idf=self.idf)
+        extra = {} if self.coarse is None else {"coarse": self.coarse,
+                                                 "word_coarse": self.word_coarse}
+        np.savez_compressed(tmp, words=self.words, idf=self.idf, **extra)
         os.replace(tmp, path)
 
     @classmethod
@@ -74,35 +98,51 @@ class Vocabulary:
         try:
             data = np.load(path)
             words, idf = data["words"], data["idf"]
+            coarse = data["coarse"] if "coarse" in data.files else None
+            word_coarse = data["word_coarse"] if "word_coarse" in data.files else None
         except (OSError, KeyError, ValueError) as exc:
             raise InputError("vocabulary file unreadable: %s (%s)" % (path, exc))
         if words.ndim != 2 or words.shape[1] != 32 or len(idf) != len(words):
             raise InputError("vocabulary file %s: needs words (K, 32) and idf (K,)" % path)
-        return cls(words, idf)
+        if (coarse is None) != (word_coarse is None) or (coarse is not None and (
+                coarse.ndim != 2 or coarse.shape[1] != 32 or len(word_coarse) != len(words)
+                or word_coarse.min() < 0 or word_coarse.max() >= len(coarse))):
+            raise InputError("vocabulary file %s: coarse (C, 32) and word_coarse (K,) with "
+                             "indices below C go together" % path)
+        return cls(words, idf, coarse, word_coarse)
 
 
-def train_vocabulary(descriptor_sets: List[np.ndarray], k: int = 1000, iterations: int = 8,
-                     seed: int = 0) -> Vocabulary:
-    """k-majority clustering of binary descriptors (k-means with Hamming distance and bitwise
-    majority as the centre); idf from the images the descriptor sets came from."""
-    rng = np.random.default_rng(seed)
-    all_desc = np.concatenate(descriptor_sets, axis=0)
-    k = min(k, len(all_desc))
-    centres = all_desc[rng.choice(len(all_desc), k, replace=False)].copy()
-    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
-    bits = np.unpackbits(all_desc, axis=1)
+def k_majority(desc: np.ndarray, k: int, iterations: int, rng: np.random.Generator
+               ) -> np.ndarray:
+    """k-means for binary descriptors: Hamming distance, bitwise majority as the centre."""
+    k = min(k, len(desc))
+    centres = desc[rng.choice(len(desc), k, replace=False)].copy()
+    bits = np.unpackbits(desc, axis=1)
     for _ in range(iterations):
-        assign = np.array([m.trainIdx for m in bf.match(all_desc, centres)])
+        assign = nearest(desc, centres)
         sums = np.zeros((k, 256), dtype=np.int64)
         np.add.at(sums, assign, bits)
         counts = np.bincount(assign, minlength=k)
         empty = counts == 0
         maj = (sums * 2 > counts[:, None]).astype(np.uint8)
         new = np.packbits(maj, axis=1)
-        new[empty] = all_desc[rng.choice(len(all_desc), int(empty.sum()), replace=False)]
+        new[empty] = desc[rng.choice(len(desc), int(empty.sum()), replace=False)]
         centres = new
-    vocab = Vocabulary(centres, np.ones(k))
-    df = np.zeros(k)
+    return centres
+
+
+def train_vocabulary(descriptor_sets: List[np.ndarray], k: int = 1000, iterations: int = 8,
+                     seed: int = 0, coarse: int = 0) -> Vocabulary:
+    """k words by k-majority clustering of the descriptors; with ``coarse`` > 0, that many
+    coarse centres clustered from the words, each word under its nearest one. idf from the
+    images the descriptor sets came from, counted with the final assignment."""
+    rng = np.random.default_rng(seed)
+    words = k_majority(np.concatenate(descriptor_sets, axis=0), k, iterations, rng)
+    vocab = Vocabulary(words, np.ones(len(words)))
+    if coarse > 0:
+        centres = k_majority(words, coarse, iterations, rng)
+        vocab = Vocabulary(words, vocab.idf, centres, nearest(words, centres))
+    df = np.zeros(len(words))
     for d in descriptor_sets:
         df[np.unique(vocab.assign(d))] += 1
     vocab.idf = np.log(len(descriptor_sets) / np.maximum(df, 1.0)) + 1e-3

@@ -6,6 +6,7 @@ with GTSAM, matplotlib's and Ultralytics' sample images when present, and proced
 generated noise/blob textures.
 
     python -m rescue_vslam.slam.train_vocabulary [--video PATH] [--out PATH] [--words K]
+        [--coarse C]
 """
 
 import argparse
@@ -87,6 +88,8 @@ def main(argv=None) -> int:
                                                     "..", "shared", "data", "vtest.avi"))
     ap.add_argument("--out", default=DEFAULT_VOCABULARY)
     ap.add_argument("--words", type=int, default=1000)
+    ap.add_argument("--coarse", type=int, default=16,
+                    help="coarse centres above the words (0: a flat vocabulary)")
     ap.add_argument("--max-descriptors", type=int, default=120000)
     args = ap.parse_args(argv)
     sets = collect(args.video)
@@ -97,15 +100,16 @@ def main(argv=None) -> int:
         sets_sub = [s[rng.random(len(s)) < frac] for s in sets]
     else:
         sets_sub = sets
-    vocab = train_vocabulary(sets_sub, k=args.words, iterations=10)
+    vocab = train_vocabulary(sets_sub, k=args.words, iterations=10, coarse=args.coarse)
     # idf over the full image sets
     df = np.zeros(len(vocab))
     for s in sets:
         df[np.unique(vocab.assign(s))] += 1
     vocab.idf = np.log(len(sets) / np.maximum(df, 1.0)) + 1e-3
     vocab.save(args.out)
-    print("vocabulary: %d words from %d images (%d descriptors) -> %s"
-          % (len(vocab), len(sets), total, args.out))
+    print("vocabulary: %d words under %d coarse centres from %d images (%d descriptors) -> %s"
+          % (len(vocab), 0 if vocab.coarse is None else len(vocab.coarse), len(sets), total,
+             args.out))
     return 0
 
 
