@@ -129,3 +129,18 @@ def test_slam_on_held_out_variants_stays_far_from_failure(name, tmp_path):
     summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
     assert summary["pose_ratio"] >= 0.9
     assert summary["ate"] <= 0.20
+
+
+@pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
+def test_slam_on_the_dithered_clip_is_accurate_on_average(tmp_path):
+    """One run of the clean clip is one draw (0.038 m); with +-1 grey level of noise the ATE
+    moves between runs (0.07-0.15 m measured): the mean of three seeds guards the typical
+    accuracy, not a lucky draw."""
+    from rescue_vslam.slam.runner import run_slam
+    ates = []
+    for seed in kv.DITHER_SEEDS[:3]:
+        paths = kv.make_variant(KITTI, "dither", str(tmp_path / ("d%d" % seed)), seed=seed)
+        summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+        assert summary["pose_ratio"] >= 0.9
+        ates.append(summary["ate"])
+    assert np.mean(ates) <= 0.15
