@@ -138,15 +138,19 @@ def train_vocabulary(descriptor_sets: List[np.ndarray], k: int = 1000, iteration
     images the descriptor sets came from, counted with the final assignment."""
     rng = np.random.default_rng(seed)
     words = k_majority(np.concatenate(descriptor_sets, axis=0), k, iterations, rng)
-    vocab = Vocabulary(words, np.ones(len(words)))
-    if coarse > 0:
-        centres = k_majority(words, coarse, iterations, rng)
-        vocab = Vocabulary(words, vocab.idf, centres, nearest(words, centres))
-    df = np.zeros(len(words))
+    centres = k_majority(words, coarse, iterations, rng) if coarse > 0 else None
+    vocab = Vocabulary(words, np.ones(len(words)), centres,
+                       None if centres is None else nearest(words, centres))
+    vocab.idf = idf_over(vocab, descriptor_sets)
+    return vocab
+
+
+def idf_over(vocab: Vocabulary, descriptor_sets: List[np.ndarray]) -> np.ndarray:
+    """Inverse document frequency of each word over images (one descriptor set per image)."""
+    df = np.zeros(len(vocab))
     for d in descriptor_sets:
         df[np.unique(vocab.assign(d))] += 1
-    vocab.idf = np.log(len(descriptor_sets) / np.maximum(df, 1.0)) + 1e-3
-    return vocab
+    return np.log(len(descriptor_sets) / np.maximum(df, 1.0)) + 1e-3
 
 
 class KeyframeDatabase:

@@ -18,7 +18,7 @@ from typing import List
 import cv2
 import numpy as np
 
-from .place_recognition import DEFAULT_VOCABULARY, train_vocabulary
+from .place_recognition import DEFAULT_VOCABULARY, idf_over, train_vocabulary
 
 
 def _orb_descriptors(img: np.ndarray, orb) -> np.ndarray:
@@ -101,11 +101,7 @@ def main(argv=None) -> int:
     else:
         sets_sub = sets
     vocab = train_vocabulary(sets_sub, k=args.words, iterations=10, coarse=args.coarse)
-    # idf over the full image sets
-    df = np.zeros(len(vocab))
-    for s in sets:
-        df[np.unique(vocab.assign(s))] += 1
-    vocab.idf = np.log(len(sets) / np.maximum(df, 1.0)) + 1e-3
+    vocab.idf = idf_over(vocab, sets)  # over the full image sets, not the subsample
     vocab.save(args.out)
     print("vocabulary: %d words under %d coarse centres from %d images (%d descriptors) -> %s"
           % (len(vocab), 0 if vocab.coarse is None else len(vocab.coarse), len(sets), total,
