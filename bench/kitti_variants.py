@@ -13,8 +13,10 @@ Geometry of the transforms (pinhole, pixel centres at integers):
 - reverse / 5 Hz: frames re-indexed, each keeps its own ground-truth pose.
 """
 
+import contextlib
 import os
-from typing import Dict, List, NamedTuple, Tuple
+import tempfile
+from typing import Dict, Iterator, List, NamedTuple, Tuple
 
 import cv2
 import numpy as np
@@ -40,15 +42,6 @@ class Intrinsics(NamedTuple):
     fy: float
     cx: float
     cy: float
-
-
-def read_p0(calib_path: str) -> Tuple[Intrinsics, List[str]]:
-    """fx, fy, cx, cy of the first projection matrix, and the file's lines (to rewrite)."""
-    with open(calib_path) as handle:
-        lines = [ln.rstrip("\n") for ln in handle if ln.strip()]
-    first = lines[0].split()
-    values = [float(v) for v in (first[1:] if first[0].endswith(":") else first)[:12]]
-    return Intrinsics(values[0], values[5], values[2], values[6]), lines
 
 
 def parts_of(name: str) -> List[str]:
@@ -111,21 +104,16 @@ def transform_image(img: np.ndarray, parts: List[str], rng: np.random.Generator)
     return np.ascontiguousarray(img)
 
 
-def _p0_line(k: Intrinsics, template: str) -> str:
-    tokens = template.split()
-    prefix = tokens[0] + " " if tokens[0].endswith(":") else ""
-    P = np.array([[k.fx, 0.0, k.cx, 0.0], [0.0, k.fy, k.cy, 0.0], [0.0, 0.0, 1.0, 0.0]])
-    return prefix + " ".join("%.12e" % v for v in P.ravel())
-
-
 def make_variant(src: str, name: str, out_dir: str, seed: int = 0) -> Dict[str, str]:
     """Write variant ``name`` of the KITTI-style folder ``src`` into ``out_dir``; returns the
     paths ``images``, ``calib`` and ``poses`` to give ``run_slam``."""
+    from rescue_vslam.slam.camera import load_calibration
     from rescue_vslam.slam.evaluation import read_kitti_poses
     parts = parts_of(name)
     files = sorted(f for f in os.listdir(os.path.join(src, "image_l")) if f.endswith(".png"))
     gt = read_kitti_poses(os.path.join(src, "poses.txt"))
-    k, lines = read_p0(os.path.join(src, "calib.txt"))
+    cam = load_calibration(os.path.join(src, "calib.txt"))
+    k = Intrinsics(cam.fx, cam.fy, cam.cx, cam.cy)
     first = cv2.imread(os.path.join(src, "image_l", files[0]), cv2.IMREAD_GRAYSCALE)
     k2, _, _ = transform_intrinsics(k, first.shape[1], first.shape[0], parts)
     images = os.path.join(out_dir, "image_l")
@@ -137,10 +125,18 @@ def make_variant(src: str, name: str, out_dir: str, seed: int = 0) -> Dict[str, 
         cv2.imwrite(os.path.join(images, "%06d.png" % j), transform_image(img, parts, rng))
         poses.append(transform_pose(gt[i], parts))
     calib = os.path.join(out_dir, "calib.txt")
-    with open(calib, "w") as handle:
-        handle.write("\n".join([_p0_line(k2, lines[0])] + lines[1:]) + "\n")
+    P0 = np.array([[k2.fx, 0.0, k2.cx, 0.0], [0.0, k2.fy, k2.cy, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    with open(calib, "w") as handle:  # P0 only: the other cameras' matrices would be stale
+        handle.write("P0: " + " ".join("%.12e" % v for v in P0.ravel()) + "\n")
     poses_path = os.path.join(out_dir, "poses.txt")
     with open(poses_path, "w") as handle:
         for T in poses:
             handle.write(" ".join("%.9e" % v for v in T[:3].ravel()) + "\n")
     return {"images": images, "calib": calib, "poses": poses_path}
+
+
+@contextlib.contextmanager
+def variant_in_temp_folder(src: str, name: str, seed: int = 0) -> Iterator[Dict[str, str]]:
+    """:func:`make_variant` into a temporary folder, removed afterwards."""
+    with tempfile.TemporaryDirectory(prefix="kitti_variant_") as tmp:
+        yield make_variant(src, name, tmp, seed)

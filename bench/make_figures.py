@@ -4,6 +4,7 @@ with a hand-drawn obstacle mask, and the SLAM top view on the KITTI frames and t
 position error on its held-out variants (bench/kitti_variants.py):
 ./rescue env python bench/make_figures.py"""
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -76,7 +77,7 @@ def variants_figure(figures):
     original KITTI frame number (so the same stretch of road lines up across variants)."""
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from kitti_variants import VARIANTS, frame_order, make_variant, parts_of
+    from kitti_variants import VARIANTS, frame_order, parts_of, variant_in_temp_folder
     from rescue_vslam.slam.evaluation import ate, read_kitti_poses
     from rescue_vslam.slam.runner import run_slam
     kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
@@ -87,16 +88,13 @@ def variants_figure(figures):
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     cmap = __import__("matplotlib").colormaps["tab10"]
+    original = {"images": os.path.join(kitti, "image_l"), "calib": os.path.join(kitti, "calib.txt"),
+                "poses": os.path.join(kitti, "poses.txt")}
+    n_frames = len(read_kitti_poses(original["poses"]))
     for k, name in enumerate(("original",) + tuple(VARIANTS)):
-        with tempfile.TemporaryDirectory() as tmp:
-            if name == "original":
-                paths = {"images": os.path.join(kitti, "image_l"),
-                         "calib": os.path.join(kitti, "calib.txt"),
-                         "poses": os.path.join(kitti, "poses.txt")}
-                order = list(range(51))
-            else:
-                paths = make_variant(kitti, name, tmp)
-                order = frame_order(51, parts_of(name))
+        with (contextlib.nullcontext(original) if name == "original"
+              else variant_in_temp_folder(kitti, name)) as paths:
+            order = frame_order(n_frames, parts_of(name) if name != "original" else [])
             s = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"],
                          keep_system=True)
             gt = read_kitti_poses(paths["poses"])

@@ -140,7 +140,7 @@ def run(results: Dict[str, Any]) -> None:
         "ate_baseline_over_slam": round(vo_ate / max(med_ate, 1e-9), 2),
         "fps_slam_over_baseline": round(med_fps / max(out["baseline_vo"]["fps"], 1e-9), 2),
     }
-    out["held_out"] = held_out_variants(DATA, os.path.join(ROOT, "out", "bench", "kitti_variants"))
+    out["held_out"] = held_out_variants(DATA)
     out["targets"] = {"ate_le_0.10_every_run": bool(out["slam"]["ate_rmse_m"]["max"] <= 0.10),
                       "pose_ge_90pct_every_run": bool(out["slam"]["pose_percent"]["min"] >= 90),
                       "fps_ge_15_every_run": bool(out["slam"]["fps"]["min"] >= 15.0)}
@@ -148,36 +148,29 @@ def run(results: Dict[str, Any]) -> None:
     _print_table(out)
 
 
-def held_out_variants(src: str, work: str) -> Dict[str, Any]:
+def held_out_variants(src: str) -> Dict[str, Any]:
     """Default SLAM and the baseline VO on each variant of the clip (bench/kitti_variants.py):
     sequences nothing was tuned on. One run each (SLAM results are deterministic)."""
-    import shutil
-    from kitti_variants import DITHER_SEEDS, VARIANTS, make_variant
+    from kitti_variants import DITHER_SEEDS, VARIANTS, variant_in_temp_folder
     from rescue_vslam.slam.evaluation import read_kitti_poses
     from rescue_vslam.slam.runner import run_slam
-    rows = {}
-    for name in VARIANTS:
-        folder = os.path.join(work, name.replace("+", "_"))
-        shutil.rmtree(folder, ignore_errors=True)
-        paths = make_variant(src, name, folder)
-        r = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
-        vo = baseline_vo(paths["images"], paths["calib"])
-        rows[name] = {"ate_rmse_m": round(float(r["ate"]), 4), "fps": round(float(r["fps"]), 2),
-                      "pose_percent": round(100.0 * r["pose_ratio"], 1),
-                      "keyframes": r["keyframes"], "frames": r["frames"],
-                      "baseline_vo_ate_rmse_m": round(_ate(vo["poses"],
-                                                           read_kitti_poses(paths["poses"])), 4)}
-        shutil.rmtree(folder, ignore_errors=True)
+
+    def slam_and_vo(name, seed=0, with_vo=True):
+        with variant_in_temp_folder(src, name, seed) as paths:
+            r = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+            row = {"ate_rmse_m": round(float(r["ate"]), 4), "fps": round(float(r["fps"]), 2),
+                   "pose_percent": round(100.0 * r["pose_ratio"], 1),
+                   "keyframes": r["keyframes"], "frames": r["frames"]}
+            if with_vo:
+                vo = baseline_vo(paths["images"], paths["calib"])
+                row["baseline_vo_ate_rmse_m"] = round(
+                    _ate(vo["poses"], read_kitti_poses(paths["poses"])), 4)
+        return row
+
+    rows = {name: slam_and_vo(name) for name in VARIANTS}
     ates = [v["ate_rmse_m"] for v in rows.values()]
-    dither = []
-    for seed in DITHER_SEEDS:
-        folder = os.path.join(work, "dither_%d" % seed)
-        shutil.rmtree(folder, ignore_errors=True)
-        paths = make_variant(src, "dither", folder, seed=seed)
-        r = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
-        dither.append({"seed": seed, "ate_rmse_m": round(float(r["ate"]), 4),
-                       "pose_percent": round(100.0 * r["pose_ratio"], 1)})
-        shutil.rmtree(folder, ignore_errors=True)
+    dither = [dict(seed=seed, **slam_and_vo("dither", seed, with_vo=False))
+              for seed in DITHER_SEEDS]
     dither_ates = [d["ate_rmse_m"] for d in dither]
     return {"variants": rows,
             "dither": {"runs": dither, "ate_mean_m": round(float(np.mean(dither_ates)), 4),

@@ -67,7 +67,7 @@ def test_a_world_point_lands_where_the_transform_says(yaw, tx, tz, seed, parts):
 
 
 def _fake_kitti(folder, n=6):
-    """A KITTI-style folder: n distinct images (frame number drawn in), poses, P0."""
+    """A KITTI-style folder of n rendered frames of the synthetic room: images, poses, P0."""
     seq = synthetic.make_sequence(synthetic.straight_poses(n), seed=3, noise=0.0)
     synthetic.write_sequence(seq, folder)
     return seq
