@@ -30,7 +30,7 @@ VARIANTS = ("reverse", "mirror", "crop", "small", "photo", "5hz", "reverse+5hz",
 KNOWN_PARTS = ("reverse", "mirror", "crop", "small", "photo", "5hz", "dither")
 # "dither" (+-1 grey level, uniform, seeded) changes nothing a person would see: runs of the same
 # clip with different seeds show how far a single run's ATE is from the typical one
-DITHER_SEEDS = (1, 2, 3, 4, 5)
+DITHER_SEEDS = tuple(range(1, 21))
 CROP_PX = 150        # pixels cut from each side: 1226 -> 926 wide, 82 -> 66 degrees of view
 SMALL_SCALE = 0.75   # 1226x370 -> 920x278
 PHOTO_GAMMA = 0.6    # brighter shadows, flatter highlights

@@ -14,6 +14,7 @@ init_min_matches: 100       # matches needed to try
 init_min_points: 60         # triangulated points needed to accept
 init_min_parallax_deg: 1.0  # median parallax of the triangulated points
 init_homography_ratio: 0.45 # R_H = S_H / (S_H + S_F) above this picks the homography
+init_min_consistent: 0.5    # share of the model's inliers the chosen motion must explain
 init_max_reference_age: 20  # frames before the reference frame is replaced
 metric_depth_prior: null    # metres of median scene depth (null: map scaled to median depth 1)
 

@@ -144,3 +144,15 @@ def test_slam_on_the_dithered_clip_is_accurate_on_average(tmp_path):
         assert summary["pose_ratio"] >= 0.9
         ates.append(summary["ate"])
     assert np.mean(ates) <= 0.15
+
+
+@pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
+def test_slam_refuses_the_wrong_two_view_model_of_dither_seed_11(tmp_path):
+    """On this copy of the clip the fundamental matrix of frames 0 and 3 was wrong (translation
+    43 deg off; the best motion explained 65 of its 204 inliers) and the run ended 7.9 m off;
+    the initialiser now asks the motion to explain half the model's inliers."""
+    from rescue_vslam.slam.runner import run_slam
+    paths = kv.make_variant(KITTI, "dither", str(tmp_path / "d11"), seed=11)
+    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+    assert summary["pose_ratio"] >= 0.9
+    assert summary["ate"] <= 0.15

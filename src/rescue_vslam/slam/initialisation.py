@@ -53,9 +53,19 @@ def _score_fundamental(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, sigma: flo
     return float(score), ok
 
 
+class MotionCheck(NamedTuple):
+    points: np.ndarray        # (N, 3) triangulated in the first camera
+    good: np.ndarray          # in front of both, reprojected within the bound, parallax > 0.1 deg
+    median_parallax: float    # of the good points, degrees
+    n_consistent: int         # matches the motion explains (ORB-SLAM's nGood; see below)
+
+
 def check_motion(R: np.ndarray, t: np.ndarray, K: np.ndarray, p1: np.ndarray, p2: np.ndarray,
-                 max_err2: float = 4.0) -> Tuple[np.ndarray, np.ndarray, float]:
-    """Triangulate with [I|0], [R|t]: points, mask of good ones, median parallax (deg)."""
+                 max_err2: float = 4.0) -> MotionCheck:
+    """Triangulate with [I|0], [R|t]. ``n_consistent`` counts the matches the motion explains:
+    reprojected within the bound in both views and in front of both cameras, where a point
+    whose parallax is too small to place it (< 0.36 deg) may lie on either side (ORB-SLAM's
+    CheckRT)."""
     Ki = np.linalg.inv(K)
     n1 = (np.c_[p1, np.ones(len(p1))] @ Ki.T)[:, :2]
     n2 = (np.c_[p2, np.ones(len(p2))] @ Ki.T)[:, :2]
@@ -72,11 +82,13 @@ def check_motion(R: np.ndarray, t: np.ndarray, K: np.ndarray, p1: np.ndarray, p2
         e2 = np.sum((u2 - p2) ** 2, axis=1)
     c2 = -R.T @ t
     par = parallax_deg(X, np.zeros(3), c2)
-    good = finite & (z1 > 0) & (z2 > 0) & (e1 < max_err2) & (e2 < max_err2)
+    fits = finite & (e1 < max_err2) & (e2 < max_err2)
+    good = fits & (z1 > 0) & (z2 > 0)
+    n_consistent = int(np.count_nonzero(good | (fits & (par < 0.36))))
     # points with tiny parallax are kept out (depth unknown), as ORB-SLAM does
     good_par = good & (par > 0.1)
     med = float(np.median(par[good_par])) if np.any(good_par) else 0.0
-    return X, good_par, med
+    return MotionCheck(X, good_par, med, n_consistent)
 
 
 class Initialiser:
@@ -149,12 +161,17 @@ class Initialiser:
         results = []
         for R, t in hyps:
             t = t / (np.linalg.norm(t) + 1e-12)
-            X, good, par = check_motion(R, t, K, q1, q2)
-            results.append((int(good.sum()), R, t, X, good, par))
+            c = check_motion(R, t, K, q1, q2)
+            results.append((int(c.good.sum()), R, t, c.points, c.good, c.median_parallax,
+                            c.n_consistent))
         results.sort(key=lambda r: -r[0])
         best = results[0]
         second = results[1][0] if len(results) > 1 else 0
         if best[0] < p.init_min_points or second > 0.75 * best[0]:
+            return None
+        if best[6] < p.init_min_consistent * len(q1):
+            # the model's inliers mostly behind a camera or off their reprojection: a wrong
+            # model (seen: a fundamental matrix 43 deg off in translation on a KITTI copy)
             return None
         if best[5] < p.init_min_parallax_deg:
             return None
