@@ -161,22 +161,21 @@ class Initialiser:
         results = []
         for R, t in hyps:
             t = t / (np.linalg.norm(t) + 1e-12)
-            c = check_motion(R, t, K, q1, q2)
-            results.append((int(c.good.sum()), R, t, c.points, c.good, c.median_parallax,
-                            c.n_consistent))
-        results.sort(key=lambda r: -r[0])
-        best = results[0]
-        second = results[1][0] if len(results) > 1 else 0
-        if best[0] < p.init_min_points or second > 0.75 * best[0]:
+            results.append((R, t, check_motion(R, t, K, q1, q2)))
+        results.sort(key=lambda r: -int(r[2].good.sum()))
+        R, t, best = results[0]
+        n_best = int(best.good.sum())
+        second = int(results[1][2].good.sum()) if len(results) > 1 else 0
+        if n_best < p.init_min_points or second > 0.75 * n_best:
             return None
-        if best[6] < p.init_min_consistent * len(q1):
+        if best.n_consistent < p.init_min_consistent * len(q1):
             # the model's inliers mostly behind a camera or off their reprojection: a wrong
             # model (seen: a fundamental matrix 43 deg off in translation on a KITTI copy)
             return None
-        if best[5] < p.init_min_parallax_deg:
+        if best.median_parallax < p.init_min_parallax_deg:
             return None
         full_good = np.zeros(len(p1), dtype=bool)
-        full_good[np.flatnonzero(inl)[best[4]]] = True
+        full_good[np.flatnonzero(inl)[best.good]] = True
         X_full = np.zeros((len(p1), 3))
-        X_full[inl] = best[3]
-        return best[1], best[2], X_full, full_good, best[5], model
+        X_full[inl] = best.points
+        return R, t, X_full, full_good, best.median_parallax, model
