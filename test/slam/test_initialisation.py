@@ -19,12 +19,15 @@ def _project(R, t, X):
     return (Pc[:, :2] / Pc[:, 2:3]) * [CAM.fx, CAM.fy] + [CAM.cx, CAM.cy]
 
 
+# the second camera 1 unit to the side of the first, turned 3 degrees
+R_TRUE = so3_exp(np.array([0.0, 0.05, 0.0]))
+T_TRUE = -R_TRUE @ np.array([1.0, 0.0, 0.2])
+T_TRUE /= np.linalg.norm(T_TRUE)
+
+
 def _scene(rng, n):
-    """Points in front of the first camera, seen by a second one 1 unit to the side."""
-    X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(4, 12, n)]
-    R = so3_exp(np.array([0.0, 0.05, 0.0]))
-    t = -R @ np.array([1.0, 0.0, 0.2])
-    return X, R, t / np.linalg.norm(t)
+    """Points in front of the first camera, seen by the second one too."""
+    return np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(4, 12, n)]
 
 
 def _ghosts(R, t, n, rng):
@@ -73,9 +76,8 @@ def test_the_true_motion_explains_every_match_and_its_mirror_only_the_far_ones(w
 
 
 def test_ghost_matches_fit_the_model_but_not_its_motion():
-    rng = np.random.default_rng(0)
-    _, R, t = _scene(rng, 1)
-    g1, g2 = _ghosts(R, t, 90, rng)
+    R, t = R_TRUE, T_TRUE
+    g1, g2 = _ghosts(R, t, 90, np.random.default_rng(0))
     F = np.linalg.inv(CAM.K).T @ skew(t) @ R @ np.linalg.inv(CAM.K)
     residual = np.abs(np.sum((np.c_[g2, np.ones(90)] @ F) * np.c_[g1, np.ones(90)], axis=1))
     assert residual.max() < 1e-6
@@ -85,10 +87,10 @@ def test_ghost_matches_fit_the_model_but_not_its_motion():
 def _reconstruct(ghost_share, min_consistent):
     rng = np.random.default_rng(1)
     n_ghost = int(round(300 * ghost_share))
-    X, R, t = _scene(rng, 300 - n_ghost)
-    g1, g2 = _ghosts(R, t, n_ghost, rng)
+    X = _scene(rng, 300 - n_ghost)
+    g1, g2 = _ghosts(R_TRUE, T_TRUE, n_ghost, rng)
     p1 = np.r_[_project(np.eye(3), np.zeros(3), X), g1]
-    p2 = np.r_[_project(R, t, X), g2]
+    p2 = np.r_[_project(R_TRUE, T_TRUE, X), g2]
     params = load_params(None, {"init_min_consistent": min_consistent})
     return Initialiser(CAM, params)._reconstruct(p1, p2)
 
@@ -97,9 +99,8 @@ def test_a_motion_that_explains_most_inliers_is_accepted():
     res = _reconstruct(0.3, 0.5)
     assert res is not None
     R, t = res[0], res[1]
-    _, R_true, t_true = _scene(np.random.default_rng(1), 1)
-    assert np.degrees(np.arccos(np.clip(t @ t_true, -1, 1))) < 2.0
-    assert np.allclose(R, R_true, atol=1e-2)
+    assert np.degrees(np.arccos(np.clip(t @ T_TRUE, -1, 1))) < 2.0
+    assert np.allclose(R, R_TRUE, atol=1e-2)
 
 
 def test_a_motion_that_explains_a_minority_of_inliers_is_refused():
