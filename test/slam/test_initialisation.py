@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.geometry import skew, so3_exp
 from rescue_vslam.slam.initialisation import Initialiser, check_motion
 from rescue_vslam.slam.params import load_params
@@ -92,7 +93,7 @@ def _reconstruct(ghost_share, min_consistent):
     p1 = np.r_[_project(np.eye(3), np.zeros(3), X), g1]
     p2 = np.r_[_project(R_TRUE, T_TRUE, X), g2]
     params = load_params(None, {"init_min_consistent": min_consistent})
-    return Initialiser(CAM, params)._reconstruct(p1, p2)
+    return Initialiser(CAM, params)._reconstruct(p1, p2)[0]
 
 
 def test_a_motion_that_explains_most_inliers_is_accepted():
@@ -107,3 +108,24 @@ def test_a_motion_that_explains_a_minority_of_inliers_is_refused():
     assert _reconstruct(0.6, 0.5) is None
     # the share rule is what refuses it: without the rule the same matches initialise
     assert _reconstruct(0.6, 0.0) is not None
+
+
+def _frame_of(index, uv, desc):
+    return Frame(index, 0.1 * index, uv, np.zeros(len(uv), dtype=np.int64), desc, 1.2,
+                 (CAM.width, CAM.height))
+
+
+def test_the_reference_is_replaced_once_no_model_fits_its_matches_and_kept_while_one_does():
+    rng = np.random.default_rng(5)
+    X = _scene(rng, 300)
+    desc = rng.integers(0, 256, (300, 32), dtype=np.uint8)
+    init = Initialiser(CAM, load_params(None, {}))
+    ref = _frame_of(0, _project(np.eye(3), np.zeros(3), X), desc)
+    assert init.try_initialise(ref) is None and init.reference is ref
+    # a small true motion: the model fits, the parallax is too small; wait for more
+    R, t = so3_exp(np.array([0.0, 0.002, 0.0])), np.array([-0.01, 0.0, 0.0])
+    near = _frame_of(1, _project(R, t, X), desc)
+    assert init.try_initialise(near) is None and init.reference is ref
+    # the same descriptors at unrelated places: no two-view model, so the reference is stale
+    scrambled = _frame_of(2, _project(R, t, X)[rng.permutation(300)], desc)
+    assert init.try_initialise(scrambled) is None and init.reference is scrambled

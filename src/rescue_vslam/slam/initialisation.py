@@ -12,6 +12,9 @@ from .features import Frame, match_knn_ratio
 from .geometry import make_T, parallax_deg, triangulate
 
 
+FEW_MODEL_INLIERS = "too few inliers of any two-view model"
+
+
 class InitResult(NamedTuple):
     T_cw: np.ndarray          # pose of the second frame (the first is the world origin)
     points: np.ndarray        # (N, 3) world points
@@ -116,7 +119,11 @@ class Initialiser:
             return None
         p1 = ref.uv[pairs[:, 0]]
         p2 = frame.uv[pairs[:, 1]]
-        res = self._reconstruct(p1, p2)
+        res, failure = self._reconstruct(p1, p2)
+        if failure == FEW_MODEL_INLIERS:
+            # the matches to the reference no longer support a two-view model: it has gone
+            # out of view (or never fit), so waiting for more parallax against it is futile
+            self.reference = frame
         if res is None:
             return None
         R, t, X, good, par, model = res
@@ -131,6 +138,8 @@ class Initialiser:
         return InitResult(T, X * scale, pairs[good, 0], pairs[good, 1], model, par)
 
     def _reconstruct(self, p1: np.ndarray, p2: np.ndarray):
+        """(R, t, points, good, parallax, model), "" when a motion is accepted; else None and
+        why not."""
         p = self.p
         K = self.camera.K
         H, _ = cv2.findHomography(p1, p2, cv2.RANSAC, 2.0, maxIters=500, confidence=0.99)
@@ -140,7 +149,7 @@ class Initialiser:
         s_h, ok_h = _score_homography(H, p1, p2) if H is not None else (0.0, None)
         s_f, ok_f = _score_fundamental(F, p1, p2) if F is not None else (0.0, None)
         if s_h + s_f <= 0:
-            return None
+            return None, FEW_MODEL_INLIERS
         r_h = s_h / (s_h + s_f)
         hyps = []  # type: List[Tuple[np.ndarray, np.ndarray]]
         if r_h > p.init_homography_ratio and H is not None:
@@ -154,9 +163,9 @@ class Initialiser:
             tt = tt.ravel()
             hyps = [(R1, tt), (R1, -tt), (R2, tt), (R2, -tt)]
         else:
-            return None
+            return None, FEW_MODEL_INLIERS
         if inl is None or inl.sum() < p.init_min_points:
-            return None
+            return None, FEW_MODEL_INLIERS
         q1, q2 = p1[inl], p2[inl]
         results = []
         for R, t in hyps:
@@ -167,15 +176,15 @@ class Initialiser:
         n_best = int(best.good.sum())
         second = int(results[1][2].good.sum()) if len(results) > 1 else 0
         if n_best < p.init_min_points or second > 0.75 * n_best:
-            return None
+            return None, "ambiguous or too few points"
         if best.n_consistent < p.init_min_consistent * len(q1):
             # the model's inliers mostly behind a camera or off their reprojection: a wrong
             # model (seen: a fundamental matrix 43 deg off in translation on a KITTI copy)
-            return None
+            return None, "motion does not explain the model"
         if best.median_parallax < p.init_min_parallax_deg:
-            return None
+            return None, "too little parallax"
         full_good = np.zeros(len(p1), dtype=bool)
         full_good[np.flatnonzero(inl)[best.good]] = True
         X_full = np.zeros((len(p1), 3))
         X_full[inl] = best.points
-        return R, t, X_full, full_good, best.median_parallax, model
+        return (R, t, X_full, full_good, best.median_parallax, model), ""
