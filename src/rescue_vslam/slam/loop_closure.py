@@ -254,6 +254,7 @@ class LoopCloser:
             sel = alive[refs == r]
             M = S_new[r] @ inv_sim3(S_before[r])
             mp.pos[sel] = mp.pos[sel] @ M[:3, :3].T + M[:3, 3]
+            mp.update_distance_range(sel)
         kf.loop_edges.add(cand.id)
         cand.loop_edges.add(kf.id)
         mp.loops.append((kf.id, cand.id))

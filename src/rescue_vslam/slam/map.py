@@ -120,6 +120,34 @@ class Map:
         self.n_points = start + n
         return ids
 
+    def update_distance_range(self, pids: np.ndarray) -> None:
+        """Recompute the scale-invariance range of points whose position or reference keyframe
+        moved (ORB-SLAM's UpdateNormalAndDepth): distance to the reference keyframe times the
+        scale of the pyramid level it was seen at there. Called after a Sim(3) loop correction,
+        which rescales part of the map: with the old ranges its points would be searched at the
+        wrong pyramid level or not at all."""
+        pids = np.asarray(pids, dtype=np.int64)
+        pids = pids[self.alive[pids]]
+        if len(pids) == 0:
+            return
+        centres = np.zeros((len(pids), 3))
+        octaves = np.zeros(len(pids))
+        keep = np.ones(len(pids), dtype=bool)
+        kf_centres = {}  # type: Dict[int, np.ndarray]
+        for n, (pid, ref) in enumerate(zip(pids.tolist(), self.ref_kf[pids].tolist())):
+            kf = self.keyframes.get(ref)
+            idx = self.obs[pid].get(ref) if kf is not None else None
+            if idx is None:
+                keep[n] = False
+                continue
+            if ref not in kf_centres:
+                kf_centres[ref] = kf.centre
+            centres[n] = kf_centres[ref]
+            octaves[n] = kf.octave[idx]
+        pids, centres, octaves = pids[keep], centres[keep], octaves[keep]
+        dist = np.linalg.norm(self.pos[pids] - centres, axis=1)
+        self.dmax[pids] = dist * self.scale_factor ** octaves
+
     def add_observation(self, pid: int, kf: KeyFrame, idx: int) -> None:
         self.obs[pid][kf.id] = idx
         kf.point_ids[idx] = pid
