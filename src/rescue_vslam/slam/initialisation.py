@@ -2,7 +2,7 @@
 motion hypotheses checked by triangulation (points in front of both cameras, reprojection
 error, parallax), map scaled to a median depth of 1 (or a metric prior)."""
 
-from typing import NamedTuple, Optional, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 import cv2
 import numpy as np

@@ -112,8 +112,7 @@ class Map:
         self.first_kf[ids] = kf_id
         self.ref_kf[ids] = kf_id
         if centre is not None:
-            dist = np.linalg.norm(pos - centre, axis=1)
-            self.dmax[ids] = dist * self.scale_factor ** np.asarray(octave, dtype=np.float64)
+            self.dmax[ids] = self._distance_range(pos, centre, octave)
         else:
             self.dmax[ids] = np.inf
         self.obs.extend({} for _ in range(n))
@@ -145,8 +144,12 @@ class Map:
             centres[n] = kf_centres[ref]
             octaves[n] = kf.octave[idx]
         pids, centres, octaves = pids[keep], centres[keep], octaves[keep]
-        dist = np.linalg.norm(self.pos[pids] - centres, axis=1)
-        self.dmax[pids] = dist * self.scale_factor ** octaves
+        self.dmax[pids] = self._distance_range(self.pos[pids], centres, octaves)
+
+    def _distance_range(self, pos: np.ndarray, centre: np.ndarray, octave) -> np.ndarray:
+        """The farthest a point seen from ``centre`` at pyramid level ``octave`` is matched."""
+        dist = np.linalg.norm(pos - centre, axis=1)
+        return dist * self.scale_factor ** np.asarray(octave, dtype=np.float64)
 
     def add_observation(self, pid: int, kf: KeyFrame, idx: int) -> None:
         self.obs[pid][kf.id] = idx
