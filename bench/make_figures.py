@@ -78,6 +78,7 @@ def variants_figure(figures):
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from kitti_variants import VARIANTS, frame_order, parts_of, variant_in_temp_folder
+    from rescue_vslam.plots import colormap
     from rescue_vslam.slam.evaluation import ate, read_kitti_poses
     from rescue_vslam.slam.runner import run_slam
     kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
@@ -87,7 +88,7 @@ def variants_figure(figures):
     fig = Figure(figsize=(11, 4.8), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    cmap = __import__("matplotlib").colormaps["tab10"]
+    cmap = colormap("tab10")
     original = {"images": os.path.join(kitti, "image_l"), "calib": os.path.join(kitti, "calib.txt"),
                 "poses": os.path.join(kitti, "poses.txt")}
     n_frames = len(read_kitti_poses(original["poses"]))

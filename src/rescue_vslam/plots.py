@@ -60,14 +60,18 @@ def cost_heatmap_figure(result, title: str = "") -> Figure:
     return fig
 
 
-def _viridis_with_bad():
+def colormap(name: str):
+    """A matplotlib colormap by name, on matplotlib 3.1 (Ubuntu 20.04) as on newer ones."""
     try:
         from matplotlib import colormaps
-        base = colormaps["viridis"]
-    except ImportError:  # matplotlib < 3.5 (Ubuntu 20.04 ships 3.1)
+        return colormaps[name]
+    except ImportError:  # matplotlib < 3.5
         from matplotlib import cm
-        base = cm.get_cmap("viridis")
-    cmap = copy.copy(base)
+        return cm.get_cmap(name)
+
+
+def _viridis_with_bad():
+    cmap = copy.copy(colormap("viridis"))
     cmap.set_bad(UNREACHABLE_COLOUR)
     return cmap
 
