@@ -156,3 +156,16 @@ def test_slam_refuses_the_wrong_two_view_model_of_dither_seed_11(tmp_path):
     summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
     assert summary["pose_ratio"] >= 0.9
     assert summary["ate"] <= 0.15
+
+
+@pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
+def test_slam_replaces_a_reference_frame_no_model_fits_any_more(tmp_path):
+    """On this copy the matches to frame 0 thinned out until no two-view model fitted them
+    (fundamental-matrix inliers 603 -> 46 by frame 12), and the initialiser kept frame 0 as its
+    reference until it was 20 frames old: the map started at frame 25, a pose for 53 % of the
+    frames. A new reference as soon as no model fits starts it at frame 14 (75 %)."""
+    from rescue_vslam.slam.runner import run_slam
+    paths = kv.make_variant(KITTI, "dither", str(tmp_path / "d24"), seed=24)
+    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+    assert summary["pose_ratio"] >= 0.7
+    assert summary["ate"] <= 0.15
