@@ -14,6 +14,12 @@ KITTI = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..
 BLANK = tuple(range(26, 32))
 
 
+def pose_from_rotvec(w, t):
+    """The 4x4 transform of rotation vector ``w`` (radians) and translation ``t``."""
+    from rescue_vslam.slam.geometry import make_T, so3_exp
+    return make_T(so3_exp(np.asarray(w, dtype=float)), t)
+
+
 def run_system(seq, camera, **overrides):
     """Run the SLAM system synchronously over a synthetic sequence."""
     from rescue_vslam.slam import SlamSystem, load_params

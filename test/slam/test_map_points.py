@@ -6,19 +6,12 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame
-from rescue_vslam.slam.geometry import so3_exp
+from slam_helpers import pose_from_rotvec
 from rescue_vslam.slam.map import Map
 from rescue_vslam.slam.tracking import search_by_projection
 
 CAM = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
 SF = 1.2
-
-
-def _pose(w, t):
-    T = np.eye(4)
-    T[:3, :3] = so3_exp(np.asarray(w, dtype=float))
-    T[:3, 3] = t
-    return T
 
 
 def _frame(index, T_cw, X, desc, octave):
@@ -34,7 +27,7 @@ def _scene(seed, n=150):
     X = np.c_[rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(3, 8, n)]
     desc = rng.integers(0, 256, (n, 32), dtype=np.uint8)
     octave = rng.integers(0, 4, n)
-    T0, T1 = np.eye(4), _pose([0, 0.02, 0], [-0.2, 0, -0.1])
+    T0, T1 = np.eye(4), pose_from_rotvec([0, 0.02, 0], [-0.2, 0, -0.1])
     mp = Map(scale_factor=SF, n_levels=8)
     kf0 = mp.add_keyframe(_frame(0, T0, X, desc, octave), T0)
     kf1 = mp.add_keyframe(_frame(1, T1, X, desc, octave), T1)
@@ -42,7 +35,7 @@ def _scene(seed, n=150):
     for pid, k in zip(ids.tolist(), range(n)):
         mp.add_observation(pid, kf0, k)
         mp.add_observation(pid, kf1, k)
-    T2 = _pose([0, 0.03, 0.01], [-0.3, 0.05, -0.25])
+    T2 = pose_from_rotvec([0, 0.03, 0.01], [-0.3, 0.05, -0.25])
     return mp, ids, _frame(2, T2, X, desc, octave), T2
 
 

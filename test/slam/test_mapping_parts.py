@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
-from rescue_vslam.slam.geometry import skew, so3_exp
+from rescue_vslam.slam.geometry import skew
+from slam_helpers import pose_from_rotvec
 from rescue_vslam.slam.local_mapping import BackgroundBa, search_for_triangulation
 from rescue_vslam.slam.runner import prefetched_frames
 from rescue_vslam.slam.timing import limit_blas_threads
@@ -21,13 +22,6 @@ K = np.array([[K4[0], 0, K4[2]], [0, K4[1], K4[3]], [0, 0, 1.0]])
 def _project(T, X):
     Pc = X @ T[:3, :3].T + T[:3, 3]
     return np.c_[K4[0] * Pc[:, 0] / Pc[:, 2] + K4[2], K4[1] * Pc[:, 1] / Pc[:, 2] + K4[3]], Pc[:, 2]
-
-
-def _pose(w, t):
-    T = np.eye(4)
-    T[:3, :3] = so3_exp(np.asarray(w, dtype=float))
-    T[:3, 3] = t
-    return T
 
 
 def _view(uv, desc, octave=None):
@@ -43,7 +37,7 @@ def test_triangulation_search_finds_true_pairs_on_epipolar_lines(seed, tx_cm, tz
     n = 150
     X = np.c_[rng.uniform(-3, 3, n), rng.uniform(-2, 2, n), rng.uniform(4, 12, n)]
     T1 = np.eye(4)
-    T2 = _pose([0.0, rng.uniform(-0.05, 0.05), 0.0], [-tx, 0.0, tz])
+    T2 = pose_from_rotvec([0.0, rng.uniform(-0.05, 0.05), 0.0], [-tx, 0.0, tz])
     uv1, _ = _project(T1, X)
     uv2, z2 = _project(T2, X)
     desc = rng.integers(0, 256, (n, 32), dtype=np.uint8)
@@ -83,12 +77,12 @@ def test_pose_refinement_recovers_pose_and_flags_outliers(seed, outlier_pct):
     outliers = outlier_pct / 100.0
     n = 200
     X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(3, 20, n)]
-    T_true = _pose(rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3))
+    T_true = pose_from_rotvec(rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3))
     uv, _ = _project(T_true, X)
     uv = uv + rng.normal(0, 0.5, uv.shape)
     bad = rng.random(n) < outliers
     uv[bad] += rng.uniform(15, 60, (int(bad.sum()), 2)) * rng.choice([-1, 1], (int(bad.sum()), 2))
-    T0 = _pose(rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3)) @ T_true
+    T0 = pose_from_rotvec(rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3)) @ T_true
     T, inl = optimise_pose(T0, X, uv, np.ones(n), K4)
     assert np.linalg.norm(T[:3, 3] - T_true[:3, 3]) < 0.02
     assert np.degrees(np.arccos(np.clip((np.trace(T[:3, :3].T @ T_true[:3, :3]) - 1) / 2, -1, 1))) < 0.1
@@ -169,7 +163,7 @@ def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
     rng = np.random.default_rng(seed)
     n = 240
     X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(4, 20, n)]
-    T_true = _pose(rng.normal(0, 0.02, 3), [0.0, 0.0, 1.0])
+    T_true = pose_from_rotvec(rng.normal(0, 0.02, 3), [0.0, 0.0, 1.0])
     uv, _ = _project(T_true, X)
     fresh = np.arange(n) < n // 3
     X_map = X.copy()
