@@ -1,0 +1,87 @@
+"""Local bundle adjustment (GTSAM, Huber) on windows with known truth: it recovers the free
+poses and the points, holds the fixed poses, and shrugs off gross outliers."""
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from rescue_vslam.slam import bundle_adjustment as ba
+from rescue_vslam.slam.geometry import camera_centre
+from slam_helpers import pose_from_rotvec
+
+K4 = (500.0, 500.0, 320.0, 240.0)
+
+
+def _window(seed, n_kf=6, n_pt=150):
+    """Keyframes stepping sideways and forwards past points 5-12 m ahead; every point seen by
+    every keyframe that has it in view (640x480)."""
+    rng = np.random.default_rng(seed)
+    T_cw = np.array([pose_from_rotvec(rng.normal(0, 0.02, 3), [-0.15 * i, 0.02 * i, -0.2 * i])
+                     for i in range(n_kf)])
+    X = np.c_[rng.uniform(-2, 2, n_pt), rng.uniform(-1.5, 1.5, n_pt), rng.uniform(5, 12, n_pt)]
+    obs_kf, obs_pt, uv = [], [], []
+    for i, T in enumerate(T_cw):
+        Xc = X @ T[:3, :3].T + T[:3, 3]
+        u = K4[0] * Xc[:, 0] / Xc[:, 2] + K4[2]
+        v = K4[1] * Xc[:, 1] / Xc[:, 2] + K4[3]
+        seen = (Xc[:, 2] > 0) & (u >= 0) & (u < 640) & (v >= 0) & (v < 480)
+        for j in np.flatnonzero(seen).tolist():
+            obs_kf.append(i)
+            obs_pt.append(j)
+            uv.append((u[j], v[j]))
+    obs_kf, obs_pt, uv = np.array(obs_kf), np.array(obs_pt), np.array(uv)
+    keep = np.bincount(obs_pt, minlength=n_pt) >= 2
+    assert keep.all()
+    return T_cw, X, obs_kf, obs_pt, uv, rng
+
+
+def _perturbed(T_cw, X, fixed, rng, rot=0.01, trans=0.05, point=0.1):
+    T0 = T_cw.copy()
+    for i in np.flatnonzero(~fixed).tolist():
+        T0[i] = pose_from_rotvec(rng.normal(0, rot, 3), rng.normal(0, trans, 3)) @ T_cw[i]
+    return T0, X + rng.normal(0, point, X.shape)
+
+
+def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, iterations=20):
+    sigma = np.ones(len(obs_kf))
+    return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 2.45, iterations)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), n_kf=st.integers(3, 7))
+def test_ba_recovers_the_free_poses_and_points_and_holds_the_fixed(seed, n_kf):
+    T_cw, X, obs_kf, obs_pt, uv, rng = _window(seed, n_kf=n_kf)
+    fixed = np.zeros(n_kf, dtype=bool)
+    fixed[:2] = True  # two fixed keyframes fix the monocular gauge, scale included
+    T0, X0 = _perturbed(T_cw, X, fixed, rng)
+    poses, pts, e0, e1 = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
+    assert e1 < 1e-6 * e0
+    assert np.allclose(poses[fixed], T0[fixed], atol=1e-6)
+    for i in range(n_kf):
+        assert np.linalg.norm(camera_centre(poses[i]) - camera_centre(T_cw[i])) < 1e-4
+    assert np.abs(pts - X).max() < 1e-3
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_ba_with_gross_outliers_stays_near_the_truth(seed):
+    """5 % of the observations moved 30-80 px: the Huber cost keeps the camera centres within
+    6 cm (0.5-3.5 cm measured over 14 seeds) and at under a third of the error of plain least
+    squares on the same problem (8-65 cm)."""
+    T_cw, X, obs_kf, obs_pt, uv, rng = _window(seed)
+    fixed = np.zeros(len(T_cw), dtype=bool)
+    fixed[:2] = True
+    bad = rng.random(len(uv)) < 0.05
+    uv = uv.copy()
+    ang = rng.uniform(0, 2 * np.pi, bad.sum())
+    uv[bad] += rng.uniform(30, 80, bad.sum())[:, None] * np.c_[np.cos(ang), np.sin(ang)]
+    T0, X0 = _perturbed(T_cw, X, fixed, rng)
+
+    def centre_error(poses):
+        return max(np.linalg.norm(camera_centre(poses[i]) - camera_centre(T_cw[i]))
+                   for i in range(len(T_cw)))
+
+    robust, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
+    sigma = np.ones(len(obs_kf))
+    plain, _, _, _ = ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 1e6, 20)
+    assert centre_error(robust) < 0.06
+    assert centre_error(robust) < 0.3 * centre_error(plain)
