@@ -29,8 +29,7 @@ def _window(seed, n_kf=6, n_pt=150):
             obs_pt.append(j)
             uv.append((u[j], v[j]))
     obs_kf, obs_pt, uv = np.array(obs_kf), np.array(obs_pt), np.array(uv)
-    keep = np.bincount(obs_pt, minlength=n_pt) >= 2
-    assert keep.all()
+    assert (np.bincount(obs_pt, minlength=n_pt) >= 2).all()  # each point in two views or more
     return T_cw, X, obs_kf, obs_pt, uv, rng
 
 
@@ -41,9 +40,9 @@ def _perturbed(T_cw, X, fixed, rng, rot=0.01, trans=0.05, point=0.1):
     return T0, X + rng.normal(0, point, X.shape)
 
 
-def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, iterations=20):
+def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=2.45, iterations=20):
     sigma = np.ones(len(obs_kf))
-    return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 2.45, iterations)
+    return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, huber, iterations)
 
 
 @settings(max_examples=15, deadline=None)
@@ -81,7 +80,6 @@ def test_ba_with_gross_outliers_stays_near_the_truth(seed):
                    for i in range(len(T_cw)))
 
     robust, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
-    sigma = np.ones(len(obs_kf))
-    plain, _, _, _ = ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 1e6, 20)
+    plain, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=1e6)  # never reached
     assert centre_error(robust) < 0.06
     assert centre_error(robust) < 0.3 * centre_error(plain)

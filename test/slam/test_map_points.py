@@ -6,9 +6,9 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame
-from slam_helpers import pose_from_rotvec
 from rescue_vslam.slam.map import Map
 from rescue_vslam.slam.tracking import search_by_projection
+from slam_helpers import pose_from_rotvec
 
 CAM = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
 SF = 1.2
