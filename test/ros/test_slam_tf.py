@@ -95,6 +95,18 @@ class SlamTfTest(unittest.TestCase):
         ahead = sum(1 for p in points if p[0] > self.samples[0][1])
         self.assertGreater(ahead, 0.5 * len(points))
 
+    def test_every_frame_is_tracked_from_the_first(self):
+        """slam_node starts its BA worker before it subscribes, and waits for the first image's
+        camera_info: no frame is dropped while the system is built (before, the first one and
+        the ~0.6 s of frames behind it were)."""
+        image_stamps = [m.header.stamp for m in self.infos.all()]
+        status_stamps = set(m.header.stamp for m in self.status.all())
+        self.assertGreaterEqual(len(image_stamps), 45)
+        missed = [i for i, t in enumerate(image_stamps) if t not in status_stamps]
+        why = "frames without a SLAM status: %s of %d" % (missed, len(image_stamps))
+        self.assertEqual([i for i in missed if i < 5], [], why)  # measured before: [0, 2]
+        self.assertLessEqual(len(missed), 2, why)  # later, a busy machine may drop one
+
 
 if __name__ == "__main__":
     rostest.rosrun("rescue_vslam", "test_slam_tf", SlamTfTest)

@@ -181,3 +181,21 @@ def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
     # too few seasoned points: the pose is kept as it is
     mp.obs = [{0: 0, 1: 0}] * (n - 10) + [{0: 0, 1: 0, 2: 0}] * 10
     assert tracker._refit_to_seasoned(frame, T_all, pids, kidx) is T_all
+
+
+def test_a_started_ba_worker_given_to_the_system_is_used_and_closed_with_it():
+    """slam_node starts the BA worker before images come and hands it to the system."""
+    from rescue_vslam.slam import SlamSystem, load_params
+    from rescue_vslam.slam.ba_worker import BaWorker
+    from rescue_vslam.slam.camera import PinholeCamera
+    cam = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
+    worker = BaWorker()
+    system = SlamSystem(cam, load_params(overrides={"threaded": True}), ba_worker=worker)
+    assert system.executor is worker
+    worker.call("ping")  # raises if the worker is gone
+    assert worker.proc.poll() is None
+    system.close()
+    assert worker.proc.wait(timeout=10) == 0
+    unused = BaWorker()
+    SlamSystem(cam, load_params(overrides={"threaded": False}), ba_worker=unused).close()
+    assert unused.proc.wait(timeout=10) == 0  # not needed without threads: closed at once

@@ -29,7 +29,10 @@ from .tracking import Tracker, TrackingState
 
 class SlamSystem:
     def __init__(self, camera: PinholeCamera, params, vocabulary: Optional[Vocabulary] = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, ba_worker: Optional[BaWorker] = None) -> None:
+        """``ba_worker``: a started worker process for the local BA (threaded only; the system
+        owns it from here and closes it). Starting one takes ~0.6 s, which a ROS node pays
+        before the first image comes rather than while frames go by."""
         self.camera = camera
         self.p = params
         limit_blas_threads(1)
@@ -46,8 +49,10 @@ class SlamSystem:
         self.executor = None  # type: Optional[BaWorker]
         ba_runner = None
         if params.threaded:
-            self.executor = BaWorker()
+            self.executor = ba_worker if ba_worker is not None else BaWorker()
             ba_runner = self.executor
+        elif ba_worker is not None:
+            ba_worker.close()
         self.mapper = LocalMapper(camera, self.map, params, self.timers, self.vocabulary,
                                   self.database, ba_runner)
         if params.threaded:
