@@ -31,6 +31,7 @@ from kitti_variants import VARIANTS, variant_in_temp_folder  # noqa: E402
 from machine import machine_line  # noqa: E402
 from slam_bench import DATA  # noqa: E402
 from rescue_vslam.errors import InputError  # noqa: E402
+from rescue_vslam.slam.export import atomic_write  # noqa: E402
 
 DITHER_RUNS = tuple(range(1, 61))
 VARIANT_SEEDS = (0, 41, 42)  # 0: the variant as it is; others: with that dither seed
@@ -73,13 +74,6 @@ def paired_summary(a: Dict[str, dict], b: Dict[str, dict], min_pose: float = 0.9
             "low_pose_b": sum(1 for k in keys if b[k]["pose_ratio"] < min_pose)}
 
 
-def _write_atomic(path: str, data: dict) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w") as handle:
-        json.dump(data, handle, indent=1, sort_keys=True)
-    os.replace(tmp, path)
-
-
 def run_sets(out: str, config: Optional[str], only: Optional[int], shard: Tuple[int, int] = (1, 1)
              ) -> dict:
     from rescue_vslam.slam.runner import run_slam
@@ -94,7 +88,7 @@ def run_sets(out: str, config: Optional[str], only: Optional[int], shard: Tuple[
         results["runs"][key] = {"ate": round(float(r["ate"]), 5),
                                 "pose_ratio": round(float(r["pose_ratio"]), 4),
                                 "fps": round(float(r["fps"]), 2), "keyframes": r["keyframes"]}
-        _write_atomic(out, results)
+        atomic_write(out, json.dumps(results, indent=1, sort_keys=True))
         print("[%d/%d] %-28s ate %.3f m  pose %3.0f %%  %.1f fps  (%.0f s)" % (
             i, len(runs), key, r["ate"], 100 * r["pose_ratio"], r["fps"],
             time.perf_counter() - start), flush=True)

@@ -10,10 +10,10 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
 from rescue_vslam.slam.geometry import skew
-from slam_helpers import pose_from_rotvec
 from rescue_vslam.slam.local_mapping import BackgroundBa, search_for_triangulation
 from rescue_vslam.slam.runner import prefetched_frames
 from rescue_vslam.slam.timing import limit_blas_threads
+from slam_helpers import pose_from_rotvec
 
 K4 = (500.0, 500.0, 320.0, 240.0)
 K = np.array([[K4[0], 0, K4[2]], [0, K4[1], K4[3]], [0, 0, 1.0]])
