@@ -32,6 +32,10 @@ kf_max_translation: 0.08    # translation since last keyframe, in units of media
 kf_max_rotation_deg: 5.0    # rotation since last keyframe
 kf_min_tracked_ratio: 0.8   # tracked points / points of the reference keyframe
 kf_max_frames: 10           # at most this many frames between keyframes
+kf_min_frames: 2            # at least this many frames between keyframes, unless the track is
+                            # weak (< 2 x min_tracked_points): the last keyframe's local BA is
+                            # still running on the next frame (ORB-SLAM: none while mapping is busy)
+kf_min_frames_from: 5       # ... once the map has this many keyframes (a young map takes every one)
 
 # --- local mapping and bundle adjustment ---
 covisible_keyframes: 8      # keyframes whose points form the local map
@@ -42,6 +46,9 @@ triangulation_ratio: 0.6    # best/second best among the candidates on the epipo
 ba_window: 7                # keyframes optimised by local BA (the new one and its best covisible)
 ba_fixed: 3                 # other keyframes seeing the window's points, held fixed
 ba_iterations: 10           # Levenberg-Marquardt iterations (GTSAM)
+ba_first_pass_iterations: 5 # of those, with every observation; the rest without the ones then
+                            # beyond chi2(2, 0.95), as ORB-SLAM's local BA (0: one round). Also in
+                            # the BA at initialisation and at the end (there: 5 of 20)
 ba_huber_px: 2.45           # Huber threshold on reprojection error (sqrt(chi2(2, 0.95)))
 redundant_kf_ratio: 0.9     # a keyframe whose points are seen this often elsewhere is culled
 

@@ -1,5 +1,6 @@
 """Local bundle adjustment (GTSAM, Huber) on windows with known truth: it recovers the free
-poses and the points, holds the fixed poses, and shrugs off gross outliers."""
+poses and the points, holds the fixed poses, and shrugs off gross outliers, better still with
+a second round that leaves them out."""
 
 import numpy as np
 from hypothesis import given, settings, strategies as st
@@ -40,9 +41,28 @@ def _perturbed(T_cw, X, fixed, rng, rot=0.01, trans=0.05, point=0.1):
     return T0, X + rng.normal(0, point, X.shape)
 
 
-def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=2.45, iterations=20):
+def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=2.45, iterations=20, first_pass=0):
     sigma = np.ones(len(obs_kf))
-    return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, huber, iterations)
+    return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, huber, iterations,
+                               first_pass)
+
+
+def _with_gross_outliers(seed, share=0.05):
+    """A window whose observations are ``share`` moved 30-80 px, and its perturbed start."""
+    T_cw, X, obs_kf, obs_pt, uv, rng = _window(seed)
+    fixed = np.zeros(len(T_cw), dtype=bool)
+    fixed[:2] = True
+    bad = rng.random(len(uv)) < share
+    uv = uv.copy()
+    ang = rng.uniform(0, 2 * np.pi, bad.sum())
+    uv[bad] += rng.uniform(30, 80, bad.sum())[:, None] * np.c_[np.cos(ang), np.sin(ang)]
+    T0, X0 = _perturbed(T_cw, X, fixed, rng)
+    return T_cw, fixed, T0, X0, obs_kf, obs_pt, uv
+
+
+def _centre_error(poses, T_cw):
+    return max(np.linalg.norm(camera_centre(poses[i]) - camera_centre(T_cw[i]))
+               for i in range(len(T_cw)))
 
 
 @settings(max_examples=15, deadline=None)
@@ -66,20 +86,39 @@ def test_ba_with_gross_outliers_stays_near_the_truth(seed):
     """5 % of the observations moved 30-80 px: the Huber cost keeps the camera centres within
     6 cm (0.5-3.5 cm measured over 14 seeds) and at under a third of the error of plain least
     squares on the same problem (8-65 cm)."""
+    T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
+    robust, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
+    plain, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=1e6)  # never reached
+    assert _centre_error(robust, T_cw) < 0.06
+    assert _centre_error(robust, T_cw) < 0.3 * _centre_error(plain, T_cw)
+
+
+def test_a_second_round_without_the_outliers_beats_huber_alone():
+    """ORB-SLAM's two rounds (``first_pass``): after 5 iterations the observations beyond
+    chi2(2, 0.95) are left out of the other 5. On 10 windows with 5 % gross outliers the camera
+    centres come out 0.2 cm off on average (0 on most), against 1.4 cm with one Huber round of
+    the same 10 iterations (measured)."""
+    one, two = [], []
+    for seed in range(10):
+        T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
+        single, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, iterations=10)
+        rounds, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, iterations=10, first_pass=5)
+        assert np.allclose(rounds[fixed], T0[fixed], atol=1e-6)
+        one.append(_centre_error(single, T_cw))
+        two.append(_centre_error(rounds, T_cw))
+    assert max(two) < 0.02
+    assert np.mean(two) < 0.4 * np.mean(one), (two, one)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_two_rounds_without_outliers_give_the_same_optimum(seed):
+    """No outliers: the second round starts where the first stopped and ends on the optimum."""
     T_cw, X, obs_kf, obs_pt, uv, rng = _window(seed)
     fixed = np.zeros(len(T_cw), dtype=bool)
     fixed[:2] = True
-    bad = rng.random(len(uv)) < 0.05
-    uv = uv.copy()
-    ang = rng.uniform(0, 2 * np.pi, bad.sum())
-    uv[bad] += rng.uniform(30, 80, bad.sum())[:, None] * np.c_[np.cos(ang), np.sin(ang)]
     T0, X0 = _perturbed(T_cw, X, fixed, rng)
-
-    def centre_error(poses):
-        return max(np.linalg.norm(camera_centre(poses[i]) - camera_centre(T_cw[i]))
-                   for i in range(len(T_cw)))
-
-    robust, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
-    plain, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=1e6)  # never reached
-    assert centre_error(robust) < 0.06
-    assert centre_error(robust) < 0.3 * centre_error(plain)
+    poses, pts, e0, e1 = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, first_pass=5)
+    assert e1 < 1e-6 * e0
+    assert _centre_error(poses, T_cw) < 1e-4
+    assert np.abs(pts - X).max() < 1e-3

@@ -22,10 +22,13 @@ def _gtsam():
 
 def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
                      obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
-                     K: Tuple[float, float, float, float], huber: float, iterations: int
-                     ) -> Tuple[np.ndarray, np.ndarray, float, float]:
+                     K: Tuple[float, float, float, float], huber: float, iterations: int,
+                     first_pass: int = 0) -> Tuple[np.ndarray, np.ndarray, float, float]:
     """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM; fixed poses stay.
-    Returns poses, points, initial error and final error."""
+    With ``0 < first_pass < iterations``, as ORB-SLAM's local BA: ``first_pass`` iterations
+    with every observation, then the rest without those whose error is then beyond
+    chi2(2, 0.95) or behind the camera (a point left with under two views keeps all of its
+    own). Returns poses, points, initial error and final error (over every observation)."""
     gtsam = _gtsam()
     X = gtsam.symbol_shorthand.X
     L = gtsam.symbol_shorthand.L
@@ -51,17 +54,42 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
             models[s] = model
         graph.add(gtsam.GenericProjectionFactorCal3_S2(obs_uv[k], model, X(int(obs_kf[k])),
                                                         L(int(obs_pt[k])), cal))
+    e0 = graph.error(values)
+    if 0 < first_pass < iterations:
+        result = _levenberg_marquardt(gtsam, graph, values, first_pass)
+        poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
+        e2, z = reprojection_chi2(poses, pts, obs_kf, obs_pt, obs_uv, obs_sigma, K)
+        keep = (e2 <= CHI2_2D) & (z > 0)
+        keep |= np.bincount(obs_pt[keep], minlength=len(points))[obs_pt] < 2
+        inliers = graph
+        if not keep.all():
+            inliers = gtsam.NonlinearFactorGraph()
+            n_priors = int(np.count_nonzero(fixed))  # the priors come first in ``graph``
+            for k in list(range(n_priors)) + (n_priors + np.flatnonzero(keep)).tolist():
+                inliers.add(graph.at(k))
+        result = _levenberg_marquardt(gtsam, inliers, result, iterations - first_pass)
+    else:
+        result = _levenberg_marquardt(gtsam, graph, values, iterations)
+    e1 = graph.error(result)
+    poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
+    return poses, pts, e0, e1
+
+
+def _levenberg_marquardt(gtsam, graph, values, iterations: int):
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(iterations)
     params.setRelativeErrorTol(1e-4)
     params.setlambdaInitial(1.0)
-    e0 = graph.error(values)
-    opt = gtsam.LevenbergMarquardtOptimizer(graph, values, params)
-    result = opt.optimize()
-    e1 = graph.error(result)
-    poses = np.array([inv_T(result.atPose3(X(i)).matrix()) for i in range(len(T_cw))])
-    pts = np.array([result.atPoint3(L(j)) for j in range(len(points))]).reshape(-1, 3)
-    return poses, pts, e0, e1
+    return gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+
+
+def _poses_and_points(gtsam, result, n_poses: int, n_points: int
+                      ) -> Tuple[np.ndarray, np.ndarray]:
+    X = gtsam.symbol_shorthand.X
+    L = gtsam.symbol_shorthand.L
+    poses = np.array([inv_T(result.atPose3(X(i)).matrix()) for i in range(n_poses)])
+    pts = np.array([result.atPoint3(L(j)) for j in range(n_points)]).reshape(-1, 3)
+    return poses, pts
 
 
 def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,

@@ -1,6 +1,7 @@
 """When to make a keyframe: translation (relative to the scene's median depth) or rotation
 since the last keyframe above a threshold, too few of the reference keyframe's points still
-tracked, or too many frames since the last keyframe."""
+tracked, or too many frames since the last keyframe; but, once the map is past its first
+keyframes, not sooner than ``kf_min_frames`` after the last one unless the track is weak."""
 
 from typing import Optional
 
@@ -52,13 +53,16 @@ class KeyframePolicy:
             out.append("max_frames")
         if not out:
             return out
-        if frame.index - last_kf.frame_index < 1:
+        gap = frame.index - last_kf.frame_index
+        if gap < 1:
+            return []
+        weak = n_tracked < 2 * p.min_tracked_points
+        if gap < p.kf_min_frames and not weak and len(mp.keyframes) >= p.kf_min_frames_from:
             return []
         if not mapper_idle and frame.index - last_kf.frame_index < p.kf_max_frames:
             # the local-mapping thread is busy: queue at most two keyframes (BA runs for the
             # newest only), and only for a weak track or a view that changed (tracked ratio,
             # rotation); weak = under twice the points at which the frame counts as lost
-            weak = n_tracked < 2 * p.min_tracked_points
             if weak:
                 return out  # the system then waits for local mapping rather than get lost
             if queued >= 2 or ("tracked_ratio" not in out and "rotation" not in out):

@@ -263,7 +263,8 @@ class LocalMapper:
             if len(pts) < 10 or fixed.all():
                 return None
             args = (poses, fixed, mp.pos[pts].copy(), obs_kf, obs_pt, uv, sigma, self.K4,
-                    self.p.ba_huber_px, iterations or self.p.ba_iterations)
+                    self.p.ba_huber_px, iterations or self.p.ba_iterations,
+                    self.p.ba_first_pass_iterations)
             return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
     def solve_ba(self, job: "BaJob"):
