@@ -35,7 +35,7 @@ kf_max_frames: 10           # at most this many frames between keyframes
 kf_min_frames: 2            # at least this many frames between keyframes, unless the track is
                             # weak (< 2 x min_tracked_points): the last keyframe's local BA is
                             # still running on the next frame (ORB-SLAM: none while mapping is busy)
-kf_min_frames_from: 5       # ... once the map has this many keyframes (a young map takes every one)
+kf_min_frames_from: 5       # ... once this many keyframes have been made (a young map takes every one)
 
 # --- local mapping and bundle adjustment ---
 covisible_keyframes: 8      # keyframes whose points form the local map

@@ -127,7 +127,7 @@ def test_kitti_pose_ratio_and_ate(kitti_runs, mode):
     default (threaded) run, 0.074 m today. The synchronous run (local BA before the next frame
     instead of one frame later) is another draw of the same chaotic 51-frame run, 0.145 m today:
     its bound is the 0.15 m the other single draws of this clip are held to (dither seeds 11
-    and 24 below); of 60 dithered copies 10 are above 0.12 m and 4 above 0.15 m
+    and 24 in test_kitti_variants.py); of 60 dithered copies 10 are above 0.12 m and 4 above 0.15 m
     (bench/slam_sets.py). The frame-to-frame essential-matrix VO baseline gets 1.2 m
     (bench/slam_bench.py)."""
     s = kitti_runs["sync"] if mode == "sync" else kitti_runs["threaded"][0]

@@ -59,7 +59,7 @@ class KeyframePolicy:
         weak = n_tracked < 2 * p.min_tracked_points
         if gap < p.kf_min_frames and not weak and len(mp.keyframes) >= p.kf_min_frames_from:
             return []
-        if not mapper_idle and frame.index - last_kf.frame_index < p.kf_max_frames:
+        if not mapper_idle and gap < p.kf_max_frames:
             # the local-mapping thread is busy: queue at most two keyframes (BA runs for the
             # newest only), and only for a weak track or a view that changed (tracked ratio,
             # rotation); weak = under twice the points at which the frame counts as lost
