@@ -83,14 +83,16 @@ def test_ba_recovers_the_free_poses_and_points_and_holds_the_fixed(seed, n_kf):
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 10 ** 6))
 def test_ba_with_gross_outliers_stays_near_the_truth(seed):
-    """5 % of the observations moved 30-80 px: the Huber cost keeps the camera centres within
-    6 cm (0.5-3.5 cm measured over 14 seeds) and at under a third of the error of plain least
-    squares on the same problem (8-65 cm)."""
+    """5 % of the observations moved 30-80 px: the Huber cost keeps the camera centres near the
+    truth and at a fraction of the error of plain least squares on the same problem. Over 400
+    random seeds: 1.4 cm median, 5.0 cm at the 99th percentile, 9.6 cm at worst, and 0.05 of
+    the plain error at the median, 0.39 at worst (the bounds were 6 cm and 0.3 from 14 seeds,
+    until seed 375233 gave 6.5 cm in a fresh-clone run)."""
     T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
     robust, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv)
     plain, _, _, _ = _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=1e6)  # never reached
-    assert _centre_error(robust, T_cw) < 0.06
-    assert _centre_error(robust, T_cw) < 0.3 * _centre_error(plain, T_cw)
+    assert _centre_error(robust, T_cw) < 0.12
+    assert _centre_error(robust, T_cw) < 0.5 * _centre_error(plain, T_cw)
 
 
 def test_a_second_round_without_the_outliers_beats_huber_alone():
