@@ -26,8 +26,8 @@ def _map_with_keyframes(n):
     mp = Map()
     kf = None
     for i in range(n):
-        kf = mp.add_keyframe(_frame(i, pose_from_rotvec([0, 0, 0], [-0.01 * i, 0, 0])),
-                             pose_from_rotvec([0, 0, 0], [-0.01 * i, 0, 0]))
+        T_cw = pose_from_rotvec([0, 0, 0], [-0.01 * i, 0, 0])
+        kf = mp.add_keyframe(_frame(i, T_cw), T_cw)
     return mp, kf
 
 
