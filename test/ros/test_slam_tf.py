@@ -108,9 +108,9 @@ class SlamTfTest(unittest.TestCase):
         # message can be lost by a connection that is still being set up (seen once in CI:
         # [0] with the new node), so frame 0 is not held to it
         self.assertEqual([i for i in missed if 0 < i < 5], [], why)
-        # later, a loaded machine drops some: `./rescue test` runs the rostests by `make
-        # run_tests -j2 -l2`, so two can overlap, and a frame is lost when one callback
-        # outlasts two 5 Hz frames. Seen in 2 of 5 suites with two BA rounds (local BA 67 ms a
+        # later, a loaded machine drops some: a frame is lost when one callback outlasts two
+        # 5 Hz frames. `./rescue test` ran the rostests by `make run_tests -j2 -l2` (now -j1),
+        # so two could overlap. Seen in 2 of 5 suites with two BA rounds (local BA 67 ms a
         # call on the clip, 53 before): [27, 29, 30] and [44, 46, 49]; none in 5 runs of this
         # test alone, 2 of them beside two CPU hogs. More than 5 (10 %) would be a fault.
         self.assertLessEqual(len(missed), 5, why)
