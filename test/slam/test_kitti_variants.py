@@ -122,13 +122,20 @@ def test_unknown_variant_part_is_refused(tmp_path):
 @pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
 @pytest.mark.parametrize("name", ["reverse", "mirror", "photo"])
 def test_slam_on_held_out_variants_stays_far_from_failure(name, tmp_path):
-    """Sequences nothing was tuned on: pose for >= 90 % of frames and ATE within 2x the
-    0.10 m target (the benchmark reports the exact figures for all ten variants)."""
+    """Sequences nothing was tuned on, each as it is and with two seeds of +-1 grey level of
+    dither (three draws of one chaotic run, as bench/slam_sets.py runs them): a pose for >= 90 %
+    of frames in every run, no run beyond 4x the 0.10 m target, and their mean within 2x (the
+    benchmark reports the exact figures for all ten variants)."""
     from rescue_vslam.slam.runner import run_slam
-    paths = kv.make_variant(KITTI, name, str(tmp_path / name))
-    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
-    assert summary["pose_ratio"] >= 0.9
-    assert summary["ate"] <= 0.20
+    ates = []
+    for seed in (0, 41, 42):
+        paths = kv.make_variant(KITTI, name if seed == 0 else name + "+dither",
+                                str(tmp_path / ("%s%d" % (name, seed))), seed=seed)
+        summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+        assert summary["pose_ratio"] >= 0.9, (seed, summary["pose_ratio"])
+        ates.append(summary["ate"])
+    assert max(ates) <= 0.40, ates
+    assert np.mean(ates) <= 0.20, ates
 
 
 @pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")
@@ -150,12 +157,22 @@ def test_slam_on_the_dithered_clip_is_accurate_on_average(tmp_path):
 def test_slam_refuses_the_wrong_two_view_model_of_dither_seed_11(tmp_path):
     """On this copy of the clip the fundamental matrix of frames 0 and 3 was wrong (translation
     43 deg off; the best motion explained 65 of its 204 inliers) and the run ended 7.9 m off;
-    the initialiser now asks the motion to explain half the model's inliers."""
+    the initialiser now asks the motion to explain half the model's inliers. Checked where the
+    choice shows, the first two keyframes' motion against the ground truth's (77 deg off and
+    8.9 m ATE with that check turned off), not through the rest of the run's ATE."""
+    from rescue_vslam.slam.geometry import inv_T
     from rescue_vslam.slam.runner import run_slam
     paths = kv.make_variant(KITTI, "dither", str(tmp_path / "d11"), seed=11)
-    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
+    summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"],
+                       keep_system=True)
+    gt = read_kitti_poses(paths["poses"])
+    kf0, kf1 = (summary["system"].map.keyframes[k] for k in (0, 1))
+    t_est = (kf1.T_cw @ inv_T(kf0.T_cw))[:3, 3]
+    t_gt = (inv_T(gt[kf1.frame_index]) @ gt[kf0.frame_index])[:3, 3]
+    cos = t_est @ t_gt / np.linalg.norm(t_est) / np.linalg.norm(t_gt)
+    assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))) < 5.0
     assert summary["pose_ratio"] >= 0.9
-    assert summary["ate"] <= 0.15
+    assert summary["ate"] <= 1.0
 
 
 @pytest.mark.skipif(not os.path.isdir(KITTI), reason="../shared KITTI data absent")

@@ -81,3 +81,64 @@ def test_the_range_follows_the_reference_keyframe_when_the_first_is_culled():
     dist = np.linalg.norm(mp.pos[ids] - kf1.centre, axis=1)
     assert np.allclose(mp.dmax[ids], dist * SF ** octave1)
     assert not np.allclose(octave1, mp.octave[ids])   # not the creating keypoint's level
+
+
+def _range_ratio(mp, ids):
+    """Each point's stored farthest matching distance over the one its reference keyframe's
+    geometry gives now (1 where the range follows the map)."""
+    ratios = []
+    for pid in ids.tolist():
+        kf = mp.keyframes.get(int(mp.ref_kf[pid]))
+        idx = mp.obs[pid].get(kf.id) if kf is not None else None
+        if idx is None:
+            continue
+        want = np.linalg.norm(mp.pos[pid] - kf.centre) * SF ** kf.octave[idx]
+        ratios.append(mp.dmax[pid] / want)
+    return np.array(ratios)
+
+
+def test_ranges_follow_the_map_when_the_two_view_ba_moves_its_scale(
+        straight_seq, synthetic_camera, monkeypatch):
+    """The two-view BA at initialisation holds only the first keyframe, so the map at any scale
+    is an optimum of it. On KITTI copies it came back at 0.08-0.65 of its size; the ranges
+    stayed, so the next frames' projection search dropped most points (a copy played
+    backwards at 5 Hz found 2 of 329 and was lost for good at frame 3). Here the BA's answer
+    is shrunk tenfold on purpose, which leaves every reprojection as it was."""
+    import rescue_vslam.slam.system as system_module
+    from rescue_vslam.slam import SlamSystem, load_params
+    real = system_module.local_ba_problem
+
+    def shrunk(T_cw, fixed, *args):
+        assert np.allclose(T_cw[fixed], np.eye(4))  # the first keyframe: the world origin
+        poses, points, e0, e1 = real(T_cw, fixed, *args)
+        poses = poses.copy()
+        poses[:, :3, 3] *= 0.1
+        return poses, points * 0.1, e0, e1
+
+    monkeypatch.setattr(system_module, "local_ba_problem", shrunk)
+    system = SlamSystem(synthetic_camera, load_params(overrides={"threaded": False}))
+    try:
+        for i, img in enumerate(straight_seq.images[:12]):
+            system.process(img, i / 10.0)
+            if system.init_frame is not None and i == system.init_frame:
+                mp = system.map
+                first = np.flatnonzero(mp.alive[: mp.n_points])
+                ratio = _range_ratio(mp, first)
+                assert len(ratio) > 100
+                assert np.allclose(ratio, 1.0, rtol=1e-9), np.median(ratio)
+        assert system.init_frame is not None and system.init_frame < 8
+        assert all(s == "TRACKING" for s in system.states[system.init_frame:]), system.states
+    finally:
+        system.close()
+
+
+def test_ranges_follow_the_points_that_bundle_adjustment_moved(straight_seq, synthetic_camera):
+    """ORB-SLAM updates a point's distance range after every BA that moves it; at the end of a
+    run each point's range is the one its reference keyframe's geometry gives."""
+    from slam_helpers import run_system
+    system = run_system(straight_seq, synthetic_camera)
+    mp = system.map
+    assert system.mapper.n_ba >= 3
+    ratio = _range_ratio(mp, np.flatnonzero(mp.alive[: mp.n_points]))
+    assert len(ratio) > 300
+    assert np.allclose(ratio, 1.0, rtol=1e-9), (np.min(ratio), np.max(ratio))

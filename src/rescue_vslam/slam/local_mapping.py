@@ -287,6 +287,8 @@ class LocalMapper:
             pts = job.pts
             alive = mp.alive[pts]
             mp.pos[pts[alive]] = new_pts[alive]
+            # the points' ranges follow them (ORB-SLAM's UpdateNormalAndDepth after BA)
+            mp.update_distance_range(pts[alive])
             e2, z = reprojection_chi2(new_poses, new_pts, obs_kf, obs_pt, uv, sigma, self.K4)
             bad = np.flatnonzero((e2 > CHI2_2D) | (z <= 0))
             for b in bad.tolist():

@@ -220,6 +220,10 @@ class SlamSystem:
             mp.pos[:n] *= s
             mp.dmax[:n] *= s
             kf1.T_cw[:3, 3] *= s
+            # the two-view BA leaves the scale free (only the first keyframe is held) and has
+            # moved it to 0.08-0.65 of the map's size on KITTI copies: scaling the ranges from
+            # before it is not enough; they are taken again from the map as it is now
+            mp.update_distance_range(np.flatnonzero(mp.alive[:n]))
             frame.T_cw = kf1.T_cw.copy()
             frame.point_ids = kf1.point_ids.copy()
             self.database.add(kf0.id, kf0.bow)
