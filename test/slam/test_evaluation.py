@@ -5,8 +5,8 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.evaluation import associate, ate, read_tum, rpe
 from rescue_vslam.slam.export import ply_text, read_ply_points, tum_text
-from rescue_vslam.slam.geometry import (quaternion_to_rotation, rotation_to_quaternion, so3_exp,
-                                        so3_log, umeyama)
+from rescue_vslam.slam.geometry import (make_T, motion_per_frame, quaternion_to_rotation,
+                                        rotation_to_quaternion, so3_exp, so3_log, umeyama)
 
 
 def _random_traj(rng, n=40):
@@ -59,6 +59,17 @@ def test_quaternion_and_so3_round_trip(w):
     R = so3_exp(np.array(w))
     assert np.allclose(quaternion_to_rotation(rotation_to_quaternion(R)), R, atol=1e-9)
     assert np.allclose(so3_exp(so3_log(R)), R, atol=1e-7)
+
+
+@settings(max_examples=40, deadline=None)
+@given(w=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
+       t=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), n=st.integers(1, 30))
+def test_motion_per_frame_repeated_gives_the_whole_motion(w, t, n):
+    T = make_T(so3_exp(np.array(w)), t)
+    step = motion_per_frame(T, n)
+    assert np.allclose(np.linalg.matrix_power(step, n), T, atol=1e-9)
+    angle = np.linalg.norm(so3_log(step[:3, :3]))
+    assert np.isclose(angle * n, np.linalg.norm(w), atol=1e-9)  # the rotation evenly spread
 
 
 def test_rpe_zero_for_same_and_positive_otherwise():

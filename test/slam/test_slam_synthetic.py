@@ -63,3 +63,29 @@ def test_relocalises_after_blackout(blackout_seq, synthetic_camera):
     assert len(after) >= 0.8 * (len(blackout_seq.poses) - BLANK[-1] - 1)
     res, _ = trajectory_ate(system, blackout_seq.poses)
     assert res.rmse < 0.05 * _path_length(blackout_seq.poses)
+
+
+@pytest.mark.parametrize("max_age", [9, 20])
+def test_frames_seen_while_initialising_get_poses_from_the_new_map(straight_seq, synthetic_camera,
+                                                                   max_age):
+    """A parallax bar the run reaches late (4 deg: 10 frames of this run). With a reference at
+    most 9 frames old, the first reference (frame 0) is dropped before it gets there and the
+    map starts from frames 30 and 39: the 30 frames before it are tracked backwards from the
+    new map and those between its two views posed on it. With 20 frames allowed, the map
+    starts from frames 0 and 10 and the 9 frames between are posed. Online those frames had no
+    pose (the states say so); the trajectory has them, each near the truth."""
+    system = run_system(straight_seq, synthetic_camera, init_min_parallax_deg=4.0,
+                        init_max_reference_age=max_age)
+    ref, init = system.map.keyframes[0].frame_index, system.init_frame
+    assert init - ref >= 5 and (ref >= 20 if max_age == 9 else ref == 0), (ref, init)
+    assert all(s == "INITIALISING" for s in system.states[:init])
+    res, idx = trajectory_ate(system, straight_seq.poses)
+    assert idx == sorted(set(idx))
+    assert len(idx) >= 0.9 * len(straight_seq.poses) and idx[0] <= 2
+    length = _path_length(straight_seq.poses)
+    assert res.rmse < 0.05 * length
+    est = np.array([T[:3, 3] for _, _, T in system.trajectory()])
+    err = np.linalg.norm(res.align(est) - straight_seq.poses[idx, :3, 3], axis=1)
+    before_map = np.array(idx) < init
+    assert before_map.sum() >= init - 2
+    assert err[before_map].max() < 0.05 * length

@@ -37,6 +37,20 @@ def rotation_angle_deg(R: np.ndarray) -> float:
     return float(np.degrees(np.linalg.norm(so3_log(R))))
 
 
+def motion_per_frame(T_rel: np.ndarray, n_frames: int) -> np.ndarray:
+    """The rigid motion that, repeated ``n_frames`` times, gives ``T_rel`` (the constant-velocity
+    step over a span of frames): rotation R^(1/n), translation solving
+    (I + R_s + ... + R_s^(n-1)) t_s = t."""
+    if n_frames < 1:
+        raise ValueError("n_frames must be >= 1, got %r" % n_frames)
+    R_s = so3_exp(so3_log(T_rel[:3, :3]) / n_frames)
+    acc, Rk = np.zeros((3, 3)), np.eye(3)
+    for _ in range(n_frames):
+        acc += Rk
+        Rk = R_s @ Rk
+    return make_T(R_s, np.linalg.solve(acc, T_rel[:3, 3]))
+
+
 def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = R

@@ -13,6 +13,7 @@ from .geometry import make_T, parallax_deg, triangulate
 
 
 FEW_MODEL_INLIERS = "too few inliers of any two-view model"
+MAX_HISTORY = 50  # frames kept while initialising
 
 
 class InitResult(NamedTuple):
@@ -99,13 +100,18 @@ class Initialiser:
         self.camera = camera
         self.p = params
         self.reference = None  # type: Optional[Frame]
+        # the frames seen while initialising (the last MAX_HISTORY), to be posed from the map
+        # once it exists
+        self.history = []  # type: List[Frame]
         self.last_model = ""
 
     def reset(self) -> None:
         self.reference = None
+        self.history = []
 
     def try_initialise(self, frame: Frame) -> Optional[InitResult]:
         p = self.p
+        self.history = self.history[-(MAX_HISTORY - 1):] + [frame]
         if len(frame) < p.init_min_matches:
             return None
         if self.reference is None or frame.index - self.reference.index > p.init_max_reference_age:

@@ -16,7 +16,7 @@ from .ba_worker import BaWorker
 from .bundle_adjustment import local_ba_problem
 from .camera import PinholeCamera
 from .features import Frame, OrbExtractor
-from .geometry import inv_T
+from .geometry import inv_T, motion_per_frame
 from .initialisation import Initialiser
 from .keyframes import KeyframePolicy, median_depth
 from .local_mapping import BackgroundBa, LocalMapper
@@ -240,7 +240,41 @@ class SlamSystem:
             self.frames.append((ref.index, ref.timestamp, kf0.id, np.eye(4)))
             self._record(frame)
             self.tracker.n_inliers = len(alive)
+            self._pose_frames_seen_before_the_map(ref, frame, kf0, kf1)
         return True
+
+    def _pose_frames_seen_before_the_map(self, ref: Frame, cur: Frame, kf0: KeyFrame,
+                                         kf1: KeyFrame) -> None:
+        """Poses, from the new map, for the frames seen while initialising: those between the
+        two views (too little parallax yet), guessed on the two views' motion spread evenly,
+        and those before the first view, tracked backwards from it frame by frame at the same
+        velocity until one is lost. The trajectory then starts where the map's points were
+        first seen rather than with a gap; nothing goes into the map."""
+        mp = self.map
+        span = cur.index - ref.index
+        step = motion_per_frame(kf1.T_cw, max(span, 1))
+        back = inv_T(step)
+        pids = np.flatnonzero(mp.alive[: mp.n_points])
+        seen = {f.index: f for f in self.initialiser.history}
+        posed = []
+        for k in range(1, span):
+            f = seen.get(ref.index + k)
+            T = None if f is None else self.tracker.pose_from_map(
+                f, np.linalg.matrix_power(step, k), pids)
+            if T is not None:
+                kf = kf0 if 2 * k < span else kf1
+                posed.append((f.index, f.timestamp, kf.id, T @ inv_T(kf.T_cw)))
+        earlier = []
+        T = kf0.T_cw
+        for index in range(ref.index - 1, -1, -1):
+            f = seen.get(index)
+            T = None if f is None else self.tracker.pose_from_map(f, back @ T, pids)
+            if T is None:
+                break
+            earlier.append((f.index, f.timestamp, kf0.id, T @ inv_T(kf0.T_cw)))
+        self.frames[0:0] = earlier[::-1]
+        self.frames[len(earlier) + 1:len(earlier) + 1] = posed
+        self.initialiser.history = []
 
     def _maybe_keyframe(self, frame: Frame) -> None:
         mp = self.map

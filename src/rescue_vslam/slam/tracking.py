@@ -259,6 +259,23 @@ class Tracker:
             self.velocity = None
         self.last_frame = frame
 
+    def pose_from_map(self, frame: Frame, T_guess: np.ndarray, pids: np.ndarray
+                      ) -> Optional[np.ndarray]:
+        """The pose of a frame that is not being tracked (one seen before the map existed),
+        from the points ``pids`` searched around their projections by ``T_guess``: the tracking
+        steps without the local map and without touching the map's statistics. None when
+        fewer than ``min_tracked_points`` inliers are left."""
+        p = self.p
+        with self.timers.time("matching"):
+            pids_m, kidx, _ = search_by_projection(frame, pids, self.map, T_guess, self.camera,
+                                                   2.0 * p.search_radius_motion,
+                                                   p.match_max_hamming)
+        if len(pids_m) < p.min_tracked_points:
+            return None
+        T0 = self._ransac_guess(frame, T_guess, pids_m, kidx)
+        T, inl, _ = self._optimise(frame, T0, pids_m, kidx)
+        return T if len(inl) >= p.min_tracked_points else None
+
     # ---- PnP fall-back and relocalisation ----
     def pnp_against(self, frame: Frame, kf: KeyFrame, T_guess: Optional[np.ndarray] = None,
                     min_inliers: int = 15):
