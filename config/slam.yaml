@@ -26,6 +26,9 @@ search_radius_local: 4.0    # px, search window for the local map after the firs
 pose_from_seasoned_points: true # final pose fit to points seen by >= 3 keyframes (if >= min_tracked_points)
 min_tracked_points: 30      # fewer inliers than this: the frame is lost
 reloc_min_inliers: 30       # PnP RANSAC inliers to accept a relocalisation
+reset_when_lost_keyframes: 5 # lost with this many keyframes or fewer and not relocalised: the
+                            # young map is dropped and SLAM starts again from this frame
+                            # (ORB-SLAM's reset); 0 = never
 
 # --- keyframes ---
 kf_max_translation: 0.08    # translation since last keyframe, in units of median scene depth

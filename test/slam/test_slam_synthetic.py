@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import synthetic
 from slam_helpers import BLANK, run_system, trajectory_ate
 
 
@@ -89,3 +90,29 @@ def test_frames_seen_while_initialising_get_poses_from_the_new_map(straight_seq,
     before_map = np.array(idx) < init
     assert before_map.sum() >= init - 2
     assert err[before_map].max() < 0.05 * length
+
+
+@pytest.fixture(scope="module")
+def early_blackout_seq():
+    """A turn looking outwards (6 deg a frame) with 10 blank frames right after the start:
+    when the images come back the camera looks at walls the young map has never seen."""
+    return synthetic.make_sequence(synthetic.loop_poses(60, overlap=0.0), seed=2,
+                                   blank=tuple(range(6, 16)))
+
+
+def test_a_young_map_lost_for_good_is_dropped_and_slam_starts_again(early_blackout_seq,
+                                                                    synthetic_camera):
+    """ORB-SLAM's reset: lost with at most `reset_when_lost_keyframes` keyframes and not
+    relocalised, the map is dropped and this frame is the new initialisation's reference.
+    Without it the run stays lost until the turn brings the first walls back (frame 56)."""
+    seq = early_blackout_seq
+    kept = run_system(seq, synthetic_camera, reset_when_lost_keyframes=0)
+    assert not kept.resets and all(s == "LOST" for s in kept.states[6:50])
+    system = run_system(seq, synthetic_camera)
+    assert system.resets == [6]
+    assert 16 <= system.init_frame <= 20
+    idx = [i for i, _, _ in system.trajectory()]
+    assert min(idx) >= 16                   # the first map's poses went with it
+    assert len(idx) >= 0.9 * (len(seq.poses) - 16)
+    res, _ = trajectory_ate(system, seq.poses)
+    assert res.rmse < 0.05 * _path_length(seq.poses[16:])

@@ -69,6 +69,7 @@ CHECKS = {
     "pose_from_seasoned_points": _bool,
     "min_tracked_points": _int_min(6),
     "reloc_min_inliers": _int_min(6),
+    "reset_when_lost_keyframes": _int_min(0),
     "kf_max_translation": _range(0.0, INF, lo_open=True),
     "kf_max_rotation_deg": _range(0.0, 180.0, lo_open=True),
     "kf_min_tracked_ratio": _range(0.0, 1.0),

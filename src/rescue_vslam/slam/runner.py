@@ -64,6 +64,7 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         "fps_including_drain": n / (t_end - t_start) if t_end > t_start else 0.0,
         "startup_s": t_start - t_setup, "run_s": loop_s, "drain_s": t_end - t_loop,
         "init_frame": system.init_frame, "relocalisations": list(system.relocalisations),
+        "resets": list(system.resets),
         "loop_pairs": list(system.map.loops), "stages": system.timers.as_dict(),
         "states": list(system.states), "threaded": params.threaded,
     }

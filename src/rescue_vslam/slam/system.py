@@ -35,48 +35,68 @@ class SlamSystem:
         before the first image comes rather than while frames go by."""
         self.camera = camera
         self.p = params
+        self.seed = seed
         limit_blas_threads(1)
         self.timers = StageTimers()
-        self.map = Map(scale_factor=params.orb_scale_factor, n_levels=params.orb_levels)
         self.extractor = OrbExtractor(params.orb_features, params.orb_scale_factor,
                                       params.orb_levels, params.orb_fast_threshold,
                                       params.grid_cell_px)
         self.vocabulary = vocabulary if vocabulary is not None else Vocabulary.load(params.vocabulary)
-        self.database = KeyframeDatabase(self.vocabulary)
-        self.initialiser = Initialiser(camera, params)
-        self.tracker = Tracker(camera, self.map, params, self.timers)
-        self.policy = KeyframePolicy(params)
         self.executor = None  # type: Optional[BaWorker]
-        ba_runner = None
+        self.ba_runner = None
         if params.threaded:
             self.executor = ba_worker if ba_worker is not None else BaWorker()
-            ba_runner = self.executor
+            self.ba_runner = self.executor
         elif ba_worker is not None:
             ba_worker.close()
-        self.mapper = LocalMapper(camera, self.map, params, self.timers, self.vocabulary,
-                                  self.database, ba_runner)
+        self._new_map()
         if params.threaded:
             self.mapper.background = BackgroundBa()
-        self.loop_closer = LoopCloser(camera, self.map, params, self.timers, self.vocabulary,
-                                      self.database, seed) if params.loop_closure else None
-        self.state = TrackingState.INITIALISING
-        self.last_kf = None  # type: Optional[KeyFrame]
-        self.frames = []  # type: List[Tuple[int, float, int, np.ndarray]]
         self.states = []  # type: List[str]
-        self.init_frame = None  # type: Optional[int]
         self.relocalisations = []  # type: List[int]
+        self.resets = []  # type: List[int]  # frames at which a young map was dropped
         self.n_frames = 0
         self._n_extracted = 0
         self._queue = queue.Queue()  # type: queue.Queue
         self._busy = threading.Event()
         self._thread = None  # type: Optional[threading.Thread]
         self._error = None  # type: Optional[BaseException]
-        self._version = 0
         self._must_wait = False
         if params.threaded and params.local_mapping_thread:
             self._thread = threading.Thread(target=self._mapping_loop, name="local-mapping",
                                             daemon=True)
             self._thread.start()
+
+    def _new_map(self) -> None:
+        """An empty map and everything that works on it (at start and at a reset)."""
+        p, camera = self.p, self.camera
+        self.map = Map(scale_factor=p.orb_scale_factor, n_levels=p.orb_levels)
+        self.database = KeyframeDatabase(self.vocabulary)
+        self.initialiser = Initialiser(camera, p)
+        self.tracker = Tracker(camera, self.map, p, self.timers)
+        self.policy = KeyframePolicy(p)
+        old_mapper = getattr(self, "mapper", None)
+        self.mapper = LocalMapper(camera, self.map, p, self.timers, self.vocabulary,
+                                  self.database, self.ba_runner)
+        if old_mapper is not None:
+            self.mapper.background = old_mapper.background  # the BA thread carries on
+        self.loop_closer = LoopCloser(camera, self.map, p, self.timers, self.vocabulary,
+                                      self.database, self.seed) if p.loop_closure else None
+        self.state = TrackingState.INITIALISING
+        self.last_kf = None  # type: Optional[KeyFrame]
+        self.frames = []  # type: List[Tuple[int, float, int, np.ndarray]]
+        self.init_frame = None  # type: Optional[int]
+        self._version = 0
+
+    def _reset(self) -> None:
+        """Drop a young map that tracking lost (ORB-SLAM resets when lost with few keyframes:
+        such a map is more likely wrong than worth finding again). Its poses go with it."""
+        if self._thread is not None:
+            self._queue.join()
+        bg = self.mapper.background
+        if bg is not None:
+            bg.collect()  # the pending BA is for the old map: waited for, not applied
+        self._new_map()
 
     # ---- background work ----
     def _mapping_step(self, kf: KeyFrame) -> None:
@@ -131,6 +151,7 @@ class SlamSystem:
             # thread, that thread applies it when it maps the next keyframe)
             self.mapper.finish_background_ba()
         ok = False
+        reset = False
         if self.state == TrackingState.INITIALISING:
             ok = self._initialise(frame)
         else:
@@ -146,6 +167,12 @@ class SlamSystem:
                 if ok:
                     self._record(frame)
                     self._maybe_keyframe(frame)
+                reset = not ok and 0 < len(self.map.good_keyframes()) <= \
+                    self.p.reset_when_lost_keyframes
+        if reset:
+            self.resets.append(frame.index)
+            self._reset()
+            self.initialiser.try_initialise(frame)  # this frame: the new reference
         if self._must_wait:
             # the map is about to run out under tracking: let local mapping catch up (outside
             # the map lock) instead of losing track; costs frame rate only when needed
