@@ -301,7 +301,7 @@ class SlamSystem:
             earlier.append((f.index, f.timestamp, kf0.id, T @ inv_T(kf0.T_cw)))
         self.frames[0:0] = earlier[::-1]
         self.frames[len(earlier) + 1:len(earlier) + 1] = posed
-        self.initialiser.history = []
+        self.initialiser.reset()  # its frames are not needed any more
 
     def _maybe_keyframe(self, frame: Frame) -> None:
         mp = self.map
