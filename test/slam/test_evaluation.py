@@ -5,8 +5,9 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.evaluation import associate, ate, read_tum, rpe
 from rescue_vslam.slam.export import ply_text, read_ply_points, tum_text
-from rescue_vslam.slam.geometry import (make_T, motion_per_frame, quaternion_to_rotation,
-                                        rotation_to_quaternion, so3_exp, so3_log, umeyama)
+from rescue_vslam.slam.geometry import (make_T, motion_per_frame, nearest_rotation,
+                                        quaternion_to_rotation, rigid, rotation_to_quaternion,
+                                        so3_exp, so3_log, umeyama)
 
 
 def _random_traj(rng, n=40):
@@ -70,6 +71,23 @@ def test_motion_per_frame_repeated_gives_the_whole_motion(w, t, n):
     assert np.allclose(np.linalg.matrix_power(step, n), T, atol=1e-9)
     angle = np.linalg.norm(so3_log(step[:3, :3]))
     assert np.isclose(angle * n, np.linalg.norm(w), atol=1e-9)  # the rotation evenly spread
+
+
+@settings(max_examples=40, deadline=None)
+@given(w=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+       noise=st.lists(st.floats(-0.02, 0.02), min_size=9, max_size=9),
+       t=st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3))
+def test_nearest_rotation_takes_a_drifted_rotation_back_to_so3(w, noise, t):
+    R = so3_exp(np.array(w))
+    drifted = R + np.array(noise).reshape(3, 3)
+    Q = nearest_rotation(drifted)
+    assert np.allclose(Q @ Q.T, np.eye(3), atol=1e-12)
+    assert np.isclose(np.linalg.det(Q), 1.0, atol=1e-12)
+    # the nearest rotation is no further from the drifted matrix than the rotation it came from
+    assert np.linalg.norm(Q - drifted) <= np.linalg.norm(R - drifted) + 1e-12
+    assert np.allclose(nearest_rotation(R), R, atol=1e-12)  # a rotation is left as it is
+    T = rigid(make_T(drifted, t))
+    assert np.allclose(T[:3, :3], Q) and np.allclose(T[:3, 3], t) and np.allclose(T[3], [0, 0, 0, 1])
 
 
 def test_rpe_zero_for_same_and_positive_otherwise():

@@ -43,3 +43,19 @@ def test_drift_lower_with_loop_closure(loop_runs, loop_seq, synthetic_camera):
     ate_without, _ = trajectory_ate(without, loop_seq.poses)
     print("loop ATE with closure %.4f, without %.4f" % (ate_with.rmse, ate_without.rmse))
     assert ate_with.rmse < 0.9 * ate_without.rmse
+
+
+def _off_so3(T):
+    R = T[:3, :3]
+    return float(np.abs(R @ R.T - np.eye(3)).max())
+
+
+def test_poses_stay_rigid_motions_over_a_long_run(loop_runs):
+    """Every frame's and keyframe's rotation stays a rotation over the 110 frames of the loop
+    (a loop closure among them). Chaining poses through the constant-velocity model once let
+    the rotation block's scale drift geometrically from rounding (1e-16 to 1e-2 in 40 KITTI
+    frames), which put camera centres metres off while every projection stayed right."""
+    system = loop_runs
+    worst_frame = max(_off_so3(T) for _, _, T in system.trajectory())
+    worst_kf = max(_off_so3(kf.T_cw) for kf in system.map.good_keyframes())
+    assert worst_frame < 1e-9 and worst_kf < 1e-9, (worst_frame, worst_kf)

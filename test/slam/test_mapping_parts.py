@@ -90,6 +90,26 @@ def test_pose_refinement_recovers_pose_and_flags_outliers(seed, outlier_pct):
     assert np.mean(inl[~bad]) > 0.9
 
 
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10 ** 6), scale_err=st.floats(-0.05, 0.05))
+def test_pose_refinement_returns_a_rotation_even_from_a_scaled_one(seed, scale_err):
+    """A start pose whose rotation block is off SO(3) (scaled by 1 + e, as chained poses drift)
+    comes back as a rigid motion: R R^T = I, det R = 1, the camera centre where it truly is."""
+    rng = np.random.default_rng(seed)
+    n = 150
+    X = np.c_[rng.uniform(-4, 4, n), rng.uniform(-3, 3, n), rng.uniform(3, 20, n)]
+    T_true = pose_from_rotvec(rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3))
+    uv, _ = _project(T_true, X)
+    T0 = T_true.copy()
+    T0[:3, :3] *= 1.0 + scale_err
+    T, _ = optimise_pose(T0, X, uv, np.ones(n), K4)
+    R = T[:3, :3]
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.isclose(np.linalg.det(R), 1.0, atol=1e-12)
+    centre = -R.T @ T[:3, 3]
+    assert np.linalg.norm(centre - (-T_true[:3, :3].T @ T_true[:3, 3])) < 1e-6
+
+
 def test_background_ba_solves_while_the_caller_goes_on_and_applies_when_collected():
     release = threading.Event()
     started = threading.Event()

@@ -10,7 +10,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from .geometry import inv_T, so3_exp
+from .geometry import inv_T, make_T, nearest_rotation, rigid, so3_exp
 
 CHI2_2D = 5.991
 
@@ -37,7 +37,7 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     values = gtsam.Values()
     fixed_noise = gtsam.noiseModel.Isotropic.Sigma(6, 1e-6)
     for i in range(len(T_cw)):
-        pose = gtsam.Pose3(inv_T(T_cw[i]))
+        pose = gtsam.Pose3(inv_T(rigid(T_cw[i])))
         values.insert(X(i), pose)
         if fixed[i]:
             # a tight prior, not NonlinearEquality: the latter makes LM several times slower
@@ -119,7 +119,7 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
     uv = np.asarray(uv, dtype=np.float64)
     inv_sigma = 1.0 / np.asarray(sigma, dtype=np.float64)
     inlier = np.ones(len(X), dtype=bool)
-    R, t = T0[:3, :3].copy(), T0[:3, 3].copy()
+    R, t = nearest_rotation(T0[:3, :3]), T0[:3, 3].copy()
     huber2 = huber * huber
     for _ in range(rounds):
         idx = np.flatnonzero(inlier)
@@ -155,9 +155,7 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
         e2 = (((fx * Pc[:, 0] / zs + cx - uv[:, 0]) ** 2 + (fy * Pc[:, 1] / zs + cy - uv[:, 1]) ** 2)
               * inv_sigma ** 2)
         inlier = (e2 < CHI2_2D) & (z > 0)
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, t
-    return T, inlier
+    return make_T(nearest_rotation(R), t), inlier
 
 
 # ---------------- Sim(3) pose graph ----------------

@@ -51,6 +51,22 @@ def motion_per_frame(T_rel: np.ndarray, n_frames: int) -> np.ndarray:
     return make_T(R_s, np.linalg.solve(acc, T_rel[:3, 3]))
 
 
+def nearest_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotation matrix nearest to ``R`` (Frobenius norm; by SVD)."""
+    U, _, Vt = np.linalg.svd(np.asarray(R, dtype=np.float64))
+    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt)) or 1.0)])
+    return U @ D @ Vt
+
+
+def rigid(T: np.ndarray) -> np.ndarray:
+    """``T`` with its rotation block replaced by the nearest rotation. Poses chained frame to
+    frame (velocity = T_k inv(T_k-1), prediction = velocity T_k) drift off SO(3): ``inv_T``
+    inverts a rotation by transposing it, so a rotation block of scale 1 + e gives a velocity of
+    scale 1 + 2e, and the error grows geometrically from rounding (1e-16 to 1e-2 in 40 frames
+    measured), which moves camera centres by metres while projections stay right."""
+    return make_T(nearest_rotation(T[:3, :3]), T[:3, 3])
+
+
 def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = R

@@ -12,7 +12,7 @@ import numpy as np
 from .bundle_adjustment import optimise_pose
 from .camera import PinholeCamera
 from .features import Frame, hamming, match_knn_ratio
-from .geometry import inv_T
+from .geometry import inv_T, rigid
 from .map import KeyFrame, Map
 
 
@@ -254,7 +254,7 @@ class Tracker:
         last = self.last_frame
         if last is not None and last.T_cw is not None and frame.T_cw is not None \
                 and frame.index - last.index == 1:
-            self.velocity = frame.T_cw @ inv_T(last.T_cw)
+            self.velocity = rigid(frame.T_cw @ inv_T(last.T_cw))
         elif frame.T_cw is None:
             self.velocity = None
         self.last_frame = frame
