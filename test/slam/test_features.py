@@ -5,7 +5,8 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.errors import InputError
 from rescue_vslam.slam.camera import PinholeCamera
-from rescue_vslam.slam.features import OrbExtractor, hamming, hamming_matrix, match_knn_ratio
+from rescue_vslam.slam.features import (OrbExtractor, hamming, hamming_matrix, match_knn_ratio,
+                                        pyramid_to_image_maps)
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, train_vocabulary)
 
 import synthetic
@@ -29,6 +30,45 @@ def test_grid_spreads_keypoints_over_the_image():
     assert len(frame) >= 600
     assert in_corner(frame.uv) < in_corner(plain_xy)
     assert len(np.unique(frame.octave)) >= 4  # a real scale pyramid
+
+
+def _opencv_pyramid(image, scale_factor, n_levels):
+    """The level images as OpenCV's ORB builds them: each resized from the one below to
+    round(size / scale^L) pixels (linear, exact)."""
+    h, w = image.shape
+    levels = [image]
+    for level in range(1, n_levels):
+        s = np.float32(scale_factor) ** level
+        size = (int(np.rint(np.float32(w) / s)), int(np.rint(np.float32(h) / s)))
+        levels.append(cv2.resize(levels[-1], size, interpolation=cv2.INTER_LINEAR_EXACT))
+    return levels
+
+
+def _centroid(img):
+    ys, xs = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    return np.array([(img * xs).sum(), (img * ys).sum()]) / img.sum()
+
+
+@settings(max_examples=15, deadline=None)
+@given(size=st.sampled_from([(920, 278), (1226, 370), (926, 370), (640, 480)]),
+       fx=st.floats(0.3, 0.7), fy=st.floats(0.35, 0.65))
+def test_pyramid_maps_put_a_level_position_where_it_is_in_the_image(size, fx, fy):
+    """A smooth blob at a known place: its centre found in every pyramid level and mapped by
+    pyramid_to_image_maps lands on the true place within 0.05 px; OpenCV's own mapping
+    (x_L * 1.2^L) misses it by the half pixel and the rounding of the level sizes."""
+    w, h = size
+    x0, y0 = fx * w, fy * h
+    ys, xs = np.mgrid[0:h, 0:w]
+    blob = np.exp(-((xs - x0) ** 2 + (ys - y0) ** 2) / (2 * 14.0 ** 2)).astype(np.float32)
+    maps = pyramid_to_image_maps(w, h, 1.2, 8)
+    naive_err = []
+    for level, img in enumerate(_opencv_pyramid(blob, 1.2, 8)):
+        cx, cy = _centroid(img.astype(np.float64))
+        ax, bx, ay, by = maps[level]
+        assert abs(ax * cx + bx - x0) < 0.05 and abs(ay * cy + by - y0) < 0.05, level
+        s = 1.2 ** level
+        naive_err.append(max(abs(cx * s - x0), abs(cy * s - y0)))
+    assert max(naive_err) > 0.5  # what the correction is for
 
 
 def test_hamming_matches_opencv():

@@ -56,15 +56,40 @@ class Frame:
         return self._tree
 
 
+def pyramid_to_image_maps(width: int, height: int, scale_factor: float, n_levels: int
+                          ) -> np.ndarray:
+    """(n_levels, 4) affine maps (a_x, b_x, a_y, b_y): level-L pixel coordinates -> full-image
+    pixel coordinates, for OpenCV's ORB pyramid. OpenCV resizes each level from the one below
+    it to round(size / 1.2^L) pixels (pixel centres at (x + 0.5) * ratio - 0.5) but reports a
+    keypoint at x_L * 1.2^L: that ignores the half pixel and the rounding of the level sizes,
+    which puts keypoints of upper levels up to 1.3 px towards the top-left and scales them by
+    up to 0.5 % (measured sizes of a 920x278 image)."""
+    maps = np.zeros((n_levels, 4))
+    maps[0] = (1.0, 0.0, 1.0, 0.0)
+    prev_w, prev_h = width, height
+    for level in range(1, n_levels):
+        s = np.float32(scale_factor) ** level  # OpenCV computes the level scales in float
+        w = int(np.rint(np.float32(width) / s))
+        h = int(np.rint(np.float32(height) / s))
+        rx, ry = prev_w / w, prev_h / h
+        ax, bx, ay, by = maps[level - 1]
+        # x_prev = rx * x + (rx - 1) / 2, then the map of the level below
+        maps[level] = (ax * rx, ax * (rx - 1.0) / 2.0 + bx, ay * ry, ay * (ry - 1.0) / 2.0 + by)
+        prev_w, prev_h = w, h
+    return maps
+
+
 class OrbExtractor:
     def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
                  fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6) -> None:
         self.n_features = n_features
         self.scale_factor = scale_factor
         self.cell_px = cell_px
+        self.n_levels = n_levels
         self.orb = cv2.ORB_create(nfeatures=int(n_features * oversample), scaleFactor=scale_factor,
                                   nlevels=n_levels, edgeThreshold=19, patchSize=31,
                                   fastThreshold=fast_threshold)
+        self._maps = {}  # type: dict  # image size -> pyramid_to_image_maps
 
     def distribute(self, xy: np.ndarray, resp: np.ndarray, octv: np.ndarray, shape) -> np.ndarray:
         """Indices of the best keypoints, spread over a grid per pyramid level (round robin
@@ -87,6 +112,16 @@ class OrbExtractor:
         keep.sort()
         return keep
 
+    def image_coordinates(self, xy: np.ndarray, octave: np.ndarray, size) -> np.ndarray:
+        """OpenCV's keypoint positions (x_L * 1.2^L) mapped exactly into the image."""
+        maps = self._maps.get(size)
+        if maps is None:
+            maps = self._maps[size] = pyramid_to_image_maps(size[0], size[1], self.scale_factor,
+                                                            self.n_levels)
+        m = maps[octave]
+        level_xy = xy / (np.float32(self.scale_factor) ** octave.astype(np.float64))[:, None]
+        return np.c_[m[:, 0] * level_xy[:, 0] + m[:, 1], m[:, 2] * level_xy[:, 1] + m[:, 3]]
+
     def extract(self, image: np.ndarray, camera: PinholeCamera, index: int = 0,
                 timestamp: float = 0.0) -> Frame:
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
@@ -99,6 +134,7 @@ class OrbExtractor:
         xy = np.array([k.pt for k in kps], dtype=np.float64)
         resp = np.array([k.response for k in kps], dtype=np.float64)
         octv = np.array([k.octave for k in kps], dtype=np.int64)
+        xy = self.image_coordinates(xy, octv, size)
         keep = self.distribute(xy, resp, octv, gray.shape)
         uv = camera.undistort(xy[keep])
         return Frame(index, timestamp, uv, octv[keep], np.ascontiguousarray(desc[keep]),
