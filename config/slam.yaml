@@ -15,6 +15,8 @@ init_min_points: 60         # triangulated points needed to accept
 init_min_parallax_deg: 1.0  # median parallax of the triangulated points
 init_homography_ratio: 0.45 # R_H = S_H / (S_H + S_F) above this picks the homography
 init_min_consistent: 0.5    # share of the model's inliers the chosen motion must explain
+init_agreement_translation_deg: 30.0 # the fundamental matrix's and the 5-point essential matrix's
+init_agreement_rotation_deg: 3.0     # motions must agree this well, else the start waits a frame
 init_max_reference_age: 20  # frames before the reference frame is replaced
 metric_depth_prior: null    # metres of median scene depth (null: map scaled to median depth 1)
 

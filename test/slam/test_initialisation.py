@@ -1,6 +1,7 @@
-"""Two-view initialisation: the motion check's count of explained matches, and the rule that
-the chosen motion must explain a share of the model's inliers (a wrong fundamental matrix on a
-KITTI copy had two thirds of its inliers behind a camera and set the map off by 7.9 m)."""
+"""Two-view initialisation: the motion check's count of explained matches, the rule that the
+chosen motion must explain a share of the model's inliers (a wrong fundamental matrix on a
+KITTI copy had two thirds of its inliers behind a camera and set the map off by 7.9 m), and the
+rule that the fundamental matrix's motion and the 5-point essential matrix's must agree."""
 
 import cv2
 import numpy as np
@@ -9,7 +10,8 @@ from hypothesis import given, settings, strategies as st
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.geometry import skew, so3_exp
-from rescue_vslam.slam.initialisation import Initialiser, check_motion
+from rescue_vslam.slam.initialisation import (Initialiser, check_motion, five_point_motion,
+                                             motions_agree)
 from rescue_vslam.slam.params import load_params
 
 CAM = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
@@ -129,3 +131,68 @@ def test_the_reference_is_replaced_once_no_model_fits_its_matches_and_kept_while
     # the same descriptors at unrelated places: no two-view model, so the reference is stale
     scrambled = _frame_of(2, _project(R, t, X)[rng.permutation(300)], desc)
     assert init.try_initialise(scrambled) is None and init.reference is scrambled
+
+
+def _forward_pair(rng, noise_px=0.3):
+    """Matches of a camera moving forward 1 unit and turning 1 degree, with pixel noise."""
+    R = so3_exp(np.array([0.0, np.radians(1.0), 0.0]))
+    t = -R @ np.array([0.05, 0.0, 1.0])
+    X = _scene(rng, 400)
+    X[:, 2] += 4.0  # all points beyond the second camera's reach
+    p1 = _project(np.eye(3), np.zeros(3), X) + rng.normal(0, noise_px, (400, 2))
+    p2 = _project(R, t, X) + rng.normal(0, noise_px, (400, 2))
+    return R, t / np.linalg.norm(t), p1, p2
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_the_five_point_motion_of_a_forward_pair_is_the_true_one(seed):
+    R, t, p1, p2 = _forward_pair(np.random.default_rng(seed))
+    inl, (R5, t5, check, _) = five_point_motion(CAM.K, p1, p2, 60)
+    assert inl.sum() > 300
+    # within the default agreement bounds (10 deg, 1 deg): the wrong 5-point motions seen on
+    # KITTI copies were 75-99 deg off in translation and 4-10 deg in rotation
+    p = load_params(None, {})
+    assert motions_agree(R, t, R5, t5, p.init_agreement_translation_deg,
+                         p.init_agreement_rotation_deg)
+
+
+@given(axis=st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+       angle=st.floats(0.0, 170.0), turn=st.floats(0.0, 20.0))
+def test_motions_agree_exactly_within_the_bounds(axis, angle, turn):
+    a = np.array(axis)
+    if np.linalg.norm(a) < 1e-3:
+        a = np.array([0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    t = np.cross(a, [1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.cross(a, [0.0, 1.0, 0.0])
+    t /= np.linalg.norm(t)  # perpendicular to the axis: turning it about the axis by `angle`
+    t2 = so3_exp(a * np.radians(angle)) @ t
+    R2 = so3_exp(a * np.radians(turn))
+    assert motions_agree(np.eye(3), t, R2, t2, angle + 1e-6, turn + 1e-6)
+    if angle > 1e-3:
+        assert not motions_agree(np.eye(3), t, R2, t2, angle - 1e-3, 180.0)
+    if turn > 1e-3:
+        assert not motions_agree(np.eye(3), t, R2, t2, 180.0, turn - 1e-3)
+
+
+def test_a_start_is_refused_when_the_fundamental_matrix_motion_disagrees_with_the_5_point_one(
+        monkeypatch):
+    import rescue_vslam.slam.initialisation as initialisation
+    R, t, p1, p2 = _forward_pair(np.random.default_rng(3))
+    params = load_params(None, {"init_min_parallax_deg": 0.0})
+    res, why = Initialiser(CAM, params)._reconstruct(p1, p2)
+    assert res is not None and why == ""
+    assert motions_agree(R, t, res[0], res[1], 10.0, 1.0)
+    # a 5-point estimate that explains the same matches with a motion 30 degrees off
+    real = initialisation.five_point_motion
+
+    def five_point_30_deg_off(K, q1, q2, min_points):
+        inl, (R5, t5, check, second) = real(K, q1, q2, min_points)
+        return inl, (R5, so3_exp(np.array([0.0, np.radians(30.0), 0.0])) @ t5, check, second)
+
+    monkeypatch.setattr(initialisation, "five_point_motion", five_point_30_deg_off)
+    res, why = Initialiser(CAM, params)._reconstruct(p1, p2)
+    assert res is None and why == "fundamental and 5-point essential motions disagree"
+    # the agreement rule is what refuses it
+    lax = load_params(None, {"init_min_parallax_deg": 0.0, "init_agreement_translation_deg": 40.0})
+    assert Initialiser(CAM, lax)._reconstruct(p1, p2)[0] is not None

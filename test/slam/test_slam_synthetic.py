@@ -54,8 +54,13 @@ def test_deterministic_with_fixed_seed(straight_seq, synthetic_camera, straight_
 
 
 def test_relocalises_after_blackout(blackout_seq, synthetic_camera):
-    system = run_system(blackout_seq, synthetic_camera)
+    """Tracking is lost over the blank frames and found again by relocalisation right after.
+    The map has 5 keyframes when the images go (one every 2-8 frames of this run), which the
+    young-map reset (at most ``reset_when_lost_keyframes: 5``, ORB-SLAM's rule; tested below)
+    would drop and start again from: this test is about relocalisation, so the reset is off."""
+    system = run_system(blackout_seq, synthetic_camera, reset_when_lost_keyframes=0)
     states = system.states
+    assert len([k for k in system.map.keyframes.values() if k.frame_index < BLANK[0]]) >= 4
     assert all(states[i] == "LOST" for i in BLANK)
     assert system.relocalisations, states
     first = system.relocalisations[0]
@@ -71,10 +76,11 @@ def test_frames_seen_while_initialising_get_poses_from_the_new_map(straight_seq,
                                                                    max_age):
     """A parallax bar the run reaches late (4 deg: 10 frames of this run). With a reference at
     most 9 frames old, the first reference (frame 0) is dropped before it gets there and the
-    map starts from frames 30 and 39: the 30 frames before it are tracked backwards from the
-    new map and those between its two views posed on it. With 20 frames allowed, the map
-    starts from frames 0 and 10 and the 9 frames between are posed. Online those frames had no
-    pose (the states say so); the trajectory has them, each near the truth."""
+    map starts from a reference of frame 20 or later (20 and 26 now): the frames before it are
+    tracked backwards from the new map and those between its two views posed on it. With 20
+    frames allowed, the map starts from frame 0 (and 11) and the frames between are posed.
+    Online those frames had no pose (the states say so); the trajectory has them, each near
+    the truth."""
     system = run_system(straight_seq, synthetic_camera, init_min_parallax_deg=4.0,
                         init_max_reference_age=max_age)
     ref, init = system.map.keyframes[0].frame_index, system.init_frame

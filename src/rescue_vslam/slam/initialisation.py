@@ -95,6 +95,50 @@ def check_motion(R: np.ndarray, t: np.ndarray, K: np.ndarray, p1: np.ndarray, p2
     return MotionCheck(X, good_par, med, n_consistent)
 
 
+def _essential_hypotheses(E: np.ndarray) -> List[Tuple[np.ndarray, np.ndarray]]:
+    R1, R2, tt = cv2.decomposeEssentialMat(E)
+    tt = tt.ravel()
+    return [(R1, tt), (R1, -tt), (R2, tt), (R2, -tt)]
+
+
+def _best_motion(hyps, K: np.ndarray, q1: np.ndarray, q2: np.ndarray):
+    """(R, t, check, good count of the runner-up) of the hypothesis with most good points."""
+    results = []
+    for R, t in hyps:
+        t = t / (np.linalg.norm(t) + 1e-12)
+        results.append((R, t, check_motion(R, t, K, q1, q2)))
+    results.sort(key=lambda r: -int(r[2].good.sum()))
+    R, t, best = results[0]
+    second = int(results[1][2].good.sum()) if len(results) > 1 else 0
+    return R, t, best, second
+
+
+def five_point_motion(K: np.ndarray, p1: np.ndarray, p2: np.ndarray, min_points: int):
+    """(inliers, (R, t, check, runner-up's good count)) of OpenCV's 5-point essential matrix
+    (RANSAC, 1 px), or None when it finds none with ``min_points`` inliers."""
+    E, mask = cv2.findEssentialMat(p1, p2, K, cv2.RANSAC, 0.999, 1.0, 1000)
+    if E is None or E.shape[0] < 3 or mask is None:
+        return None
+    E = E[:3]
+    Ki = np.linalg.inv(K)
+    _, inl = _score_fundamental(Ki.T @ E @ Ki, p1, p2)
+    if inl.sum() < min_points:
+        return None
+    return inl, _best_motion(_essential_hypotheses(E), K, p1[inl], p2[inl])
+
+
+def motions_agree(R_a: np.ndarray, t_a: np.ndarray, R_b: np.ndarray, t_b: np.ndarray,
+                  max_translation_deg: float, max_rotation_deg: float) -> bool:
+    """Unit translations within ``max_translation_deg`` of each other and rotations within
+    ``max_rotation_deg``."""
+    t_angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(t_a, t_b)), float(np.dot(t_a, t_b))))
+    dR = R_a.T @ R_b
+    # atan2 of the rotation's sine and cosine: exact near 0, where arccos of the trace is not
+    sin_r = 0.5 * np.linalg.norm([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
+    r_angle = np.degrees(np.arctan2(sin_r, 0.5 * (np.trace(dR) - 1.0)))
+    return bool(t_angle <= max_translation_deg and r_angle <= max_rotation_deg)
+
+
 class Initialiser:
     def __init__(self, camera: PinholeCamera, params) -> None:
         self.camera = camera
@@ -157,30 +201,35 @@ class Initialiser:
         if s_h + s_f <= 0:
             return None, FEW_MODEL_INLIERS
         r_h = s_h / (s_h + s_f)
-        hyps = []  # type: List[Tuple[np.ndarray, np.ndarray]]
         if r_h > p.init_homography_ratio and H is not None:
             model, inl = "homography", ok_h
             n, Rs, ts, _ = cv2.decomposeHomographyMat(H, K)
             hyps = [(Rs[i], ts[i].ravel()) for i in range(n)]
         elif F is not None:
             model, inl = "essential", ok_f
-            E = K.T @ F @ K
-            R1, R2, tt = cv2.decomposeEssentialMat(E)
-            tt = tt.ravel()
-            hyps = [(R1, tt), (R1, -tt), (R2, tt), (R2, -tt)]
+            hyps = _essential_hypotheses(K.T @ F @ K)
         else:
             return None, FEW_MODEL_INLIERS
         if inl is None or inl.sum() < p.init_min_points:
             return None, FEW_MODEL_INLIERS
-        q1, q2 = p1[inl], p2[inl]
-        results = []
-        for R, t in hyps:
-            t = t / (np.linalg.norm(t) + 1e-12)
-            results.append((R, t, check_motion(R, t, K, q1, q2)))
-        results.sort(key=lambda r: -int(r[2].good.sum()))
-        R, t, best = results[0]
+        R, t, best, second = _best_motion(hyps, K, p1[inl], p2[inl])
+        if model == "essential":
+            # a second, independent estimate: OpenCV's 5-point essential matrix. Alone it finds,
+            # on a short forward baseline, a sideways motion with a yawed rotation that explains
+            # every match (seen: 7.5 deg of rotation and a translation 99 deg off, 9.3 m ATE);
+            # the fundamental matrix alone starts now and then on a wrong one (a translation
+            # 22 deg off that explained 63 % of its inliers, 8.7 m ATE). When they disagree the
+            # start waits for the next frame; when they agree the 5-point motion is kept.
+            five = five_point_motion(K, p1, p2, p.init_min_points)
+            if five is not None:
+                inl5, motion5 = five
+                if not motions_agree(R, t, motion5[0], motion5[1],
+                                     p.init_agreement_translation_deg,
+                                     p.init_agreement_rotation_deg):
+                    return None, "fundamental and 5-point essential motions disagree"
+                inl, (R, t, best, second) = inl5, motion5
+        q1 = p1[inl]
         n_best = int(best.good.sum())
-        second = int(results[1][2].good.sum()) if len(results) > 1 else 0
         if n_best < p.init_min_points or second > 0.75 * n_best:
             return None, "ambiguous or too few points"
         if best.n_consistent < p.init_min_consistent * len(q1):

@@ -60,6 +60,8 @@ CHECKS = {
     "init_min_parallax_deg": _range(0.0, 90.0),
     "init_homography_ratio": _range(0.0, 1.0),
     "init_min_consistent": _range(0.0, 1.0),
+    "init_agreement_translation_deg": _range(0.0, 180.0),
+    "init_agreement_rotation_deg": _range(0.0, 180.0),
     "init_max_reference_age": _int_min(1),
     "metric_depth_prior": _opt_positive,
     "match_max_hamming": _int_min(1),
