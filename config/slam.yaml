@@ -67,6 +67,7 @@ loop_min_inliers: 30        # Sim(3) RANSAC inliers to accept a loop
 
 # --- end of a run ---
 final_global_ba: true       # bundle adjustment of all keyframes and points once the run ends
+final_frame_refinement: true # then every other tracked frame's pose re-fitted to the final map
 
 # --- execution ---
 # threaded: features of the next image extracted in a second thread while this one is tracked,

@@ -122,3 +122,43 @@ def test_a_young_map_lost_for_good_is_dropped_and_slam_starts_again(early_blacko
     assert len(idx) >= 0.9 * (len(seq.poses) - 16)
     res, _ = trajectory_ate(system, seq.poses)
     assert res.rmse < 0.05 * _path_length(seq.poses[16:])
+
+
+def test_frames_are_refitted_to_the_final_map_at_the_end(straight_seq, synthetic_camera,
+                                                         straight_run):
+    """At the end every tracked frame that is not a keyframe is re-fitted to the final map:
+    the trajectory gets closer to the truth, the keyframes do not move, and a frame whose
+    stored pose is pushed off comes back to the map's pose for it."""
+    without = run_system(straight_seq, synthetic_camera, final_frame_refinement=False)
+    with_fit, _ = trajectory_ate(straight_run, straight_seq.poses)
+    no_fit, _ = trajectory_ate(without, straight_seq.poses)
+    assert with_fit.rmse < no_fit.rmse, (with_fit.rmse, no_fit.rmse)
+    a = np.array([T for _, _, T in straight_run.keyframe_trajectory()])
+    b = np.array([T for _, _, T in without.keyframe_trajectory()])
+    assert a.shape == b.shape and np.allclose(a, b, atol=1e-12)
+
+    kf_frames = {k.frame_index for k in straight_run.map.good_keyframes()}
+    saved = list(straight_run.frames)
+    k = next(n for n, (i, _, _, _) in enumerate(saved)
+             if i not in kf_frames and i in straight_run._frame_matches)
+    i, t, ref, T_rel = saved[k]
+    push = np.eye(4)
+    push[:3, 3] = [0.05, -0.03, 0.04]  # 5 % of the run's length
+    try:
+        straight_run.frames[k] = (i, t, ref, push @ T_rel)
+        assert straight_run.refine_frame_poses() >= 0.8 * (len(saved) - len(kf_frames))
+        assert np.allclose(straight_run.frames[k][3], T_rel, atol=1e-4)
+    finally:
+        straight_run.frames[:] = saved
+
+
+def test_only_the_latest_frames_keep_their_matches_for_the_refit(straight_seq, synthetic_camera,
+                                                                 monkeypatch):
+    """The matches kept for the re-fit are bounded (a robot's run is long): the latest
+    ``MAX_REFINED_FRAMES`` frames only; older frames keep their online pose."""
+    import rescue_vslam.slam.system as slam_system
+    monkeypatch.setattr(slam_system, "MAX_REFINED_FRAMES", 5)
+    system = run_system(straight_seq, synthetic_camera)
+    kept = list(system._frame_matches)
+    assert kept == [i for i, _, _, _ in system.frames][-5:]
+    assert kept[-1] == len(straight_seq.poses) - 1

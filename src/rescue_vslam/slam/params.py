@@ -96,6 +96,7 @@ CHECKS = {
     "loop_consistency": _int_min(1),
     "loop_min_inliers": _int_min(6),
     "final_global_ba": _bool,
+    "final_frame_refinement": _bool,
     "threaded": _bool,
     "local_mapping_thread": _bool,
     "ba_apply_delay_frames": _int_min(0),

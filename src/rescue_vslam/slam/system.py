@@ -13,7 +13,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from .ba_worker import BaWorker
-from .bundle_adjustment import local_ba_problem
+from .bundle_adjustment import local_ba_problem, optimise_pose
 from .camera import PinholeCamera
 from .features import Frame, OrbExtractor
 from .geometry import inv_T, motion_per_frame
@@ -25,6 +25,8 @@ from .map import KeyFrame, Map
 from .place_recognition import KeyframeDatabase, Vocabulary
 from .timing import StageTimers, limit_blas_threads
 from .tracking import Tracker, TrackingState
+
+MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
 
 
 class SlamSystem:
@@ -85,6 +87,10 @@ class SlamSystem:
         self.state = TrackingState.INITIALISING
         self.last_kf = None  # type: Optional[KeyFrame]
         self.frames = []  # type: List[Tuple[int, float, int, np.ndarray]]
+        # the map points each recent tracked frame was posed on, for the re-fit at the end:
+        # frame index -> (point ids, ideal pixels, keypoint scales); the last
+        # MAX_REFINED_FRAMES frames only, so a long run's memory stays bounded
+        self._frame_matches = {}  # type: dict
         self.init_frame = None  # type: Optional[int]
         self._version = 0
 
@@ -189,6 +195,13 @@ class SlamSystem:
         frame.ref_kf = ref.id
         frame.T_rel = frame.T_cw @ inv_T(ref.T_cw)
         self.frames.append((frame.index, frame.timestamp, ref.id, frame.T_rel))
+        if self.p.final_frame_refinement:
+            k = np.flatnonzero(frame.point_ids >= 0)
+            self._frame_matches[frame.index] = (frame.point_ids[k].astype(np.int64),
+                                                frame.uv[k].astype(np.float32),
+                                                frame.sigma[k].astype(np.float32))
+            if len(self._frame_matches) > MAX_REFINED_FRAMES:
+                del self._frame_matches[next(iter(self._frame_matches))]
 
     def _rebase_after_correction(self) -> None:
         if self.map.correction_version == self._version:
@@ -340,6 +353,8 @@ class SlamSystem:
         if self._error is None and self.p.final_global_ba \
                 and self.last_kf is not None:
             self.global_ba()
+        if self._error is None and self.p.final_frame_refinement:
+            self.refine_frame_poses()
         if self.executor is not None:
             self.executor.close()
             self.executor = None
@@ -350,6 +365,33 @@ class SlamSystem:
         """Bundle adjustment of every good keyframe and point (the end of a run)."""
         with self.timers.time("global_ba"):
             self.mapper.local_ba(self.last_kf, all_keyframes=True, iterations=iterations)
+
+    def refine_frame_poses(self) -> int:
+        """Every tracked frame that is not a keyframe re-fitted to the final map: its pose is
+        kept relative to its reference keyframe, which the BAs moved, but was estimated once,
+        online, against points the BAs moved too. A motion-only robust fit to the same matches
+        (those still alive) replaces that relative pose. Returns how many frames were
+        re-fitted."""
+        mp, p = self.map, self.p
+        n = 0
+        with self.timers.time("global_ba"), mp.lock:
+            for idx, (i, t, ref, T_rel) in enumerate(self.frames):
+                matches = self._frame_matches.get(i)
+                kf = mp.keyframes.get(ref)
+                if matches is None or kf is None or (not kf.bad and kf.frame_index == i):
+                    continue  # posed before the map, too old, or a keyframe (in the BA)
+                pids, uv, sigma = matches
+                alive = mp.alive[pids]
+                if np.count_nonzero(alive) < p.min_tracked_points:
+                    continue
+                T_ref = mp.resolved_pose(ref)
+                T, inl = optimise_pose(T_rel @ T_ref, mp.pos[pids[alive]], uv[alive],
+                                       sigma[alive], self.tracker.K4, huber=p.ba_huber_px)
+                if np.count_nonzero(inl) < p.min_tracked_points:
+                    continue
+                self.frames[idx] = (i, t, ref, T @ inv_T(T_ref))
+                n += 1
+        return n
 
     def _stop_background_ba(self) -> None:
         bg = self.mapper.background
