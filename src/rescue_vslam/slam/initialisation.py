@@ -9,7 +9,7 @@ import numpy as np
 
 from .camera import PinholeCamera
 from .features import Frame, match_knn_ratio
-from .geometry import make_T, parallax_deg, triangulate
+from .geometry import make_T, parallax_deg, rotation_angle_deg, triangulate
 
 
 FEW_MODEL_INLIERS = "too few inliers of any two-view model"
@@ -131,12 +131,11 @@ def motions_agree(R_a: np.ndarray, t_a: np.ndarray, R_b: np.ndarray, t_b: np.nda
                   max_translation_deg: float, max_rotation_deg: float) -> bool:
     """Unit translations within ``max_translation_deg`` of each other and rotations within
     ``max_rotation_deg``."""
+    # atan2 of the angle's sine and cosine: exact for equal directions, where arccos of their
+    # normalised dot product is not
     t_angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(t_a, t_b)), float(np.dot(t_a, t_b))))
-    dR = R_a.T @ R_b
-    # atan2 of the rotation's sine and cosine: exact near 0, where arccos of the trace is not
-    sin_r = 0.5 * np.linalg.norm([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
-    r_angle = np.degrees(np.arctan2(sin_r, 0.5 * (np.trace(dR) - 1.0)))
-    return bool(t_angle <= max_translation_deg and r_angle <= max_rotation_deg)
+    return bool(t_angle <= max_translation_deg
+                and rotation_angle_deg(R_a.T @ R_b) <= max_rotation_deg)
 
 
 class Initialiser:
