@@ -51,13 +51,15 @@ def _centroid(img):
 
 @settings(max_examples=15, deadline=None)
 @given(size=st.sampled_from([(920, 278), (1226, 370), (926, 370), (640, 480)]),
-       fx=st.floats(0.3, 0.7), fy=st.floats(0.35, 0.65))
+       fx=st.integers(300, 700), fy=st.integers(350, 650))
 def test_pyramid_maps_put_a_level_position_where_it_is_in_the_image(size, fx, fy):
     """A smooth blob at a known place: its centre found in every pyramid level and mapped by
     pyramid_to_image_maps lands on the true place within 0.05 px; OpenCV's own mapping
     (x_L * 1.2^L) misses it by the half pixel and the rounding of the level sizes."""
     w, h = size
-    x0, y0 = fx * w, fy * h
+    # the place in thousandths of the image (integers: float draws here sometimes tripped
+    # hypothesis's data_too_large health check, 2 runs of 6)
+    x0, y0 = fx / 1000.0 * w, fy / 1000.0 * h
     ys, xs = np.mgrid[0:h, 0:w]
     blob = np.exp(-((xs - x0) ** 2 + (ys - y0) ** 2) / (2 * 14.0 ** 2)).astype(np.float32)
     maps = pyramid_to_image_maps(w, h, 1.2, 8)
