@@ -162,3 +162,32 @@ def test_only_the_latest_frames_keep_their_matches_for_the_refit(straight_seq, s
     kept = list(system._frame_matches)
     assert kept == [i for i, _, _, _ in system.frames][-5:]
     assert kept[-1] == len(straight_seq.poses) - 1
+
+
+def test_the_motion_model_starts_from_the_two_views_motion(straight_seq, synthetic_camera):
+    """Right after the start the tracker predicts the next frame with the two views' motion
+    per frame (not with no motion), and that prediction lands near the pose then tracked."""
+    from rescue_vslam.slam import SlamSystem, load_params
+    from rescue_vslam.slam.geometry import camera_centre
+    system = SlamSystem(synthetic_camera, load_params(overrides={"threaded": False}))
+    try:
+        i = 0
+        while system.init_frame is None:
+            system.process(straight_seq.images[i], i / 10.0)
+            i += 1
+        kf0, kf1 = system.map.keyframes[0], system.map.keyframes[1]
+        span = system.init_frame - kf0.frame_index
+        v = system.tracker.velocity
+        assert v is not None
+        np.testing.assert_allclose(np.linalg.matrix_power(v, span), kf1.T_cw @ np.linalg.inv(kf0.T_cw),
+                                   atol=1e-9)
+        T_last = system.tracker.last_frame.T_cw.copy()
+        predicted = v @ T_last
+        system.process(straight_seq.images[i], i / 10.0)
+        tracked = system.tracker.last_frame.T_cw
+        assert tracked is not None and system.state.value == "TRACKING"
+        miss = np.linalg.norm(camera_centre(predicted) - camera_centre(tracked))
+        step = np.linalg.norm(camera_centre(T_last) - camera_centre(tracked))
+        assert miss < 0.2 * step, (miss, step)
+    finally:
+        system.close()

@@ -271,7 +271,10 @@ class SlamSystem:
             self.mapper.recent_points.append(ids)
             self.tracker.last_frame = frame
             self.tracker.reference = kf1
-            self.tracker.velocity = None
+            # the constant-velocity model starts from the two views' motion, spread over the
+            # frames between them: a prediction of no motion puts the first frame's search
+            # windows a whole step off (5 Hz KITTI copies: that frame posed at 6 % of its step)
+            self.tracker.velocity = motion_per_frame(kf1.T_cw, max(frame.index - ref.index, 1))
             self.last_kf = kf1
             self.policy.on_new_keyframe(kf1, mp)
             self.state = TrackingState.TRACKING
