@@ -177,3 +177,41 @@ def test_shipped_vocabulary_has_a_coarse_level():
     assert vocab.coarse is not None and len(vocab.coarse) == 16
     sizes = np.bincount(vocab.word_coarse, minlength=16)
     assert sizes.min() > 0 and sizes.max() < len(vocab) // 4  # each descriptor meets < 1/4
+
+
+def test_vocabulary_records_its_patch_and_the_system_refuses_another(tmp_path):
+    """A vocabulary knows the ORB patch it was trained on (older files: OpenCV's default 31);
+    the shipped one matches the configured patch, and a SLAM system given a vocabulary of
+    another patch stops at start with one line naming the key."""
+    from rescue_vslam.slam import SlamSystem, load_params
+    params = load_params(overrides={"threaded": False})
+    assert Vocabulary.load().patch_size == params.orb_patch_size
+    rng = np.random.default_rng(0)
+    vocab = train_vocabulary([rng.integers(0, 256, (200, 32), dtype=np.uint8)], k=10,
+                             iterations=2)
+    vocab.patch_size = 17
+    path = str(tmp_path / "v17.npz")
+    vocab.save(path)
+    assert Vocabulary.load(path).patch_size == 17
+    np.savez(str(tmp_path / "old.npz"), words=vocab.words, idf=vocab.idf)
+    assert Vocabulary.load(str(tmp_path / "old.npz")).patch_size == 31
+    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
+    with pytest.raises(InputError, match="orb_patch_size") as info:
+        SlamSystem(cam, load_params(overrides={"threaded": False, "vocabulary": path}))
+    assert "\n" not in str(info.value) and "17" in str(info.value)
+
+
+def test_extractor_keeps_keypoints_off_the_configured_border():
+    """No keypoint nearer a level's edge than the border at that level (scaled to the image);
+    a smaller border lets keypoints come nearer the edge."""
+    img = _image()
+    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
+    h, w = img.shape[:2]
+    near = {}
+    for edge in (8, 19):
+        f = OrbExtractor(n_features=1500, edge_threshold=edge).extract(img, cam)
+        s = f.scale_factor ** f.octave
+        gap = np.minimum.reduce([f.uv[:, 0], f.uv[:, 1], w - 1 - f.uv[:, 0], h - 1 - f.uv[:, 1]])
+        assert np.all(gap >= edge * s - 2 * s), edge  # a level pixel of rounding either way
+        near[edge] = int(np.sum(gap < 19))
+    assert near[8] > near[19] == 0

@@ -17,6 +17,8 @@ def test_defaults_have_every_key():
     ("ba_huber_px: -1\n", "ba_huber_px"),
     ("no_such_key: 1\n", "no_such_key"),
     ("orb_scale_factor: 1.0\n", "orb_scale_factor"),
+    ("orb_patch_size: 3\n", "orb_patch_size"),
+    ("orb_edge_threshold: 2.5\n", "orb_edge_threshold"),
 ])
 def test_bad_config_names_the_key(tmp_path, text, key):
     path = tmp_path / "slam.yaml"

@@ -71,20 +71,20 @@ def test_relocalises_after_blackout(blackout_seq, synthetic_camera):
     assert res.rmse < 0.05 * _path_length(blackout_seq.poses)
 
 
-@pytest.mark.parametrize("max_age", [9, 20])
+@pytest.mark.parametrize("max_age", [8, 20])
 def test_frames_seen_while_initialising_get_poses_from_the_new_map(straight_seq, synthetic_camera,
                                                                    max_age):
-    """A parallax bar the run reaches late (4 deg: 10 frames of this run). With a reference at
-    most 9 frames old, the first reference (frame 0) is dropped before it gets there and the
-    map starts from a reference of frame 20 or later (20 and 26 now): the frames before it are
-    tracked backwards from the new map and those between its two views posed on it. With 20
-    frames allowed, the map starts from frame 0 (and 11) and the frames between are posed.
+    """A parallax bar the run reaches late (4 deg: 9-10 frames of this run, depending on the
+    matches). With a reference at most 8 frames old, the first reference (frame 0) is dropped
+    before it gets there and the map starts from a reference of frame 20 or later: the frames
+    before it are tracked backwards from the new map and those between its two views posed on
+    it. With 20 frames allowed, the map starts from frame 0 and the frames between are posed.
     Online those frames had no pose (the states say so); the trajectory has them, each near
     the truth."""
     system = run_system(straight_seq, synthetic_camera, init_min_parallax_deg=4.0,
                         init_max_reference_age=max_age)
     ref, init = system.map.keyframes[0].frame_index, system.init_frame
-    assert init - ref >= 5 and (ref >= 20 if max_age == 9 else ref == 0), (ref, init)
+    assert init - ref >= 5 and (ref >= 20 if max_age == 8 else ref == 0), (ref, init)
     assert all(s == "INITIALISING" for s in system.states[:init])
     res, idx = trajectory_ate(system, straight_seq.poses)
     assert idx == sorted(set(idx))

@@ -81,13 +81,15 @@ def pyramid_to_image_maps(width: int, height: int, scale_factor: float, n_levels
 
 class OrbExtractor:
     def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
-                 fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6) -> None:
+                 fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6,
+                 patch_size: int = 23, edge_threshold: int = 14) -> None:
         self.n_features = n_features
         self.scale_factor = scale_factor
         self.cell_px = cell_px
         self.n_levels = n_levels
         self.orb = cv2.ORB_create(nfeatures=int(n_features * oversample), scaleFactor=scale_factor,
-                                  nlevels=n_levels, edgeThreshold=19, patchSize=31,
+                                  nlevels=n_levels, edgeThreshold=edge_threshold,
+                                  patchSize=patch_size,
                                   fastThreshold=fast_threshold)
         self._maps = {}  # type: dict  # image size -> pyramid_to_image_maps
 

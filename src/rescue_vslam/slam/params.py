@@ -55,6 +55,8 @@ CHECKS = {
     "orb_levels": _int_min(1),
     "orb_fast_threshold": _int_min(1),
     "grid_cell_px": _int_min(8),
+    "orb_patch_size": _int_min(5),
+    "orb_edge_threshold": _int_min(3),
     "init_min_matches": _int_min(8),
     "init_min_points": _int_min(8),
     "init_min_parallax_deg": _range(0.0, 90.0),

@@ -30,11 +30,12 @@ class Vocabulary:
     words under its centre only (~K/C) instead of all K words."""
 
     def __init__(self, words: np.ndarray, idf: np.ndarray, coarse: Optional[np.ndarray] = None,
-                 word_coarse: Optional[np.ndarray] = None) -> None:
+                 word_coarse: Optional[np.ndarray] = None, patch_size: int = 31) -> None:
         self.words = np.ascontiguousarray(words, dtype=np.uint8)
         self.idf = np.asarray(idf, dtype=np.float64)
         self.coarse = None if coarse is None else np.ascontiguousarray(coarse, dtype=np.uint8)
         self.word_coarse = None if word_coarse is None else np.asarray(word_coarse, np.int64)
+        self.patch_size = int(patch_size)  # the ORB patch of the descriptors it was trained on
         self._under = []  # type: List[np.ndarray]
         self._live = np.zeros(0, dtype=np.int64)  # coarse centres with words under them
         if self.coarse is not None:
@@ -87,7 +88,8 @@ class Vocabulary:
         tmp = path + ".tmp.npz"
         extra = {} if self.coarse is None else {"coarse": self.coarse,
                                                  "word_coarse": self.word_coarse}
-        np.savez_compressed(tmp, words=self.words, idf=self.idf, **extra)
+        np.savez_compressed(tmp, words=self.words, idf=self.idf,
+                            patch_size=np.array(self.patch_size), **extra)
         os.replace(tmp, path)
 
     @classmethod
@@ -100,6 +102,8 @@ class Vocabulary:
             words, idf = data["words"], data["idf"]
             coarse = data["coarse"] if "coarse" in data.files else None
             word_coarse = data["word_coarse"] if "word_coarse" in data.files else None
+            # files from before the patch was recorded were all trained on OpenCV's default 31
+            patch = int(data["patch_size"]) if "patch_size" in data.files else 31
         except (OSError, KeyError, ValueError) as exc:
             raise InputError("vocabulary file unreadable: %s (%s)" % (path, exc))
         if words.ndim != 2 or words.shape[1] != 32 or len(idf) != len(words):
@@ -109,7 +113,17 @@ class Vocabulary:
                 or word_coarse.min() < 0 or word_coarse.max() >= len(coarse))):
             raise InputError("vocabulary file %s: coarse (C, 32) and word_coarse (K,) with "
                              "indices below C go together" % path)
-        return cls(words, idf, coarse, word_coarse)
+        return cls(words, idf, coarse, word_coarse, patch)
+
+
+def check_vocabulary_patch(vocabulary: Vocabulary, patch_size: int) -> None:
+    """Descriptors of another ORB patch (another size, or 31's learned pattern against a random
+    one) land on unrelated words: place recognition would fail quietly, so refuse at start."""
+    if vocabulary.patch_size != patch_size:
+        raise InputError("config key 'orb_patch_size': %d, but the vocabulary was trained on "
+                         "%d-pixel ORB patches (set 'vocabulary' to one trained with "
+                         "python -m rescue_vslam.slam.train_vocabulary --patch-size %d)"
+                         % (patch_size, vocabulary.patch_size, patch_size))
 
 
 def k_majority(desc: np.ndarray, k: int, iterations: int, rng: np.random.Generator

@@ -22,7 +22,7 @@ from .keyframes import KeyframePolicy, median_depth
 from .local_mapping import BackgroundBa, LocalMapper
 from .loop_closure import LoopCloser
 from .map import KeyFrame, Map
-from .place_recognition import KeyframeDatabase, Vocabulary
+from .place_recognition import KeyframeDatabase, Vocabulary, check_vocabulary_patch
 from .timing import StageTimers, limit_blas_threads
 from .tracking import Tracker, TrackingState
 
@@ -42,8 +42,11 @@ class SlamSystem:
         self.timers = StageTimers()
         self.extractor = OrbExtractor(params.orb_features, params.orb_scale_factor,
                                       params.orb_levels, params.orb_fast_threshold,
-                                      params.grid_cell_px)
+                                      params.grid_cell_px,
+                                      patch_size=params.orb_patch_size,
+                                      edge_threshold=params.orb_edge_threshold)
         self.vocabulary = vocabulary if vocabulary is not None else Vocabulary.load(params.vocabulary)
+        check_vocabulary_patch(self.vocabulary, params.orb_patch_size)
         self.executor = None  # type: Optional[BaWorker]
         self.ba_runner = None
         if params.threaded:

@@ -6,7 +6,10 @@ with GTSAM, matplotlib's and Ultralytics' sample images when present, and proced
 generated noise/blob textures.
 
     python -m rescue_vslam.slam.train_vocabulary [--video PATH] [--out PATH] [--words K]
-        [--coarse C]
+        [--coarse C] [--patch-size P] [--edge-threshold E]
+
+The descriptors are taken with the ORB patch and border of ``config/slam.yaml`` unless given:
+a vocabulary only serves descriptors of the patch it was trained on (it records it).
 """
 
 import argparse
@@ -18,6 +21,7 @@ from typing import List
 import cv2
 import numpy as np
 
+from .params import load_params
 from .place_recognition import DEFAULT_VOCABULARY, idf_over, train_vocabulary
 
 
@@ -42,8 +46,10 @@ def _textures(n: int, rng: np.random.Generator) -> List[np.ndarray]:
     return out
 
 
-def collect(video: str, seed: int = 0) -> List[np.ndarray]:
-    orb = cv2.ORB_create(nfeatures=1500, fastThreshold=12)
+def collect(video: str, seed: int = 0, patch_size: int = 31, edge_threshold: int = 19
+            ) -> List[np.ndarray]:
+    orb = cv2.ORB_create(nfeatures=1500, fastThreshold=12, patchSize=patch_size,
+                         edgeThreshold=edge_threshold)
     sets = []
     cap = cv2.VideoCapture(video)
     i = 0
@@ -91,8 +97,11 @@ def main(argv=None) -> int:
     ap.add_argument("--coarse", type=int, default=16,
                     help="coarse centres above the words (0: a flat vocabulary)")
     ap.add_argument("--max-descriptors", type=int, default=120000)
+    defaults = load_params()
+    ap.add_argument("--patch-size", type=int, default=defaults.orb_patch_size)
+    ap.add_argument("--edge-threshold", type=int, default=defaults.orb_edge_threshold)
     args = ap.parse_args(argv)
-    sets = collect(args.video)
+    sets = collect(args.video, patch_size=args.patch_size, edge_threshold=args.edge_threshold)
     rng = np.random.default_rng(1)
     total = sum(len(s) for s in sets)
     if total > args.max_descriptors:
@@ -102,10 +111,12 @@ def main(argv=None) -> int:
         sets_sub = sets
     vocab = train_vocabulary(sets_sub, k=args.words, iterations=10, coarse=args.coarse)
     vocab.idf = idf_over(vocab, sets)  # over the full image sets, not the subsample
+    vocab.patch_size = args.patch_size
     vocab.save(args.out)
-    print("vocabulary: %d words under %d coarse centres from %d images (%d descriptors) -> %s"
-          % (len(vocab), 0 if vocab.coarse is None else len(vocab.coarse), len(sets), total,
-             args.out))
+    print("vocabulary: %d words under %d coarse centres from %d images (%d descriptors of "
+          "%d-pixel ORB patches) -> %s" % (len(vocab), 0 if vocab.coarse is None
+                                           else len(vocab.coarse), len(sets), total,
+                                           args.patch_size, args.out))
     return 0
 
 
