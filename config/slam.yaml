@@ -8,9 +8,11 @@ orb_scale_factor: 1.2       # pyramid scale step
 orb_levels: 8               # pyramid levels
 orb_fast_threshold: 12      # FAST threshold (low: the grid then keeps the best per cell)
 grid_cell_px: 32            # cell size of the keypoint distribution grid
-orb_patch_size: 23          # descriptor patch (OpenCV: 31 takes ORB's learned test pattern, any
-                            # other size a random one); the vocabulary must be trained on the same
-orb_edge_threshold: 14      # no keypoint nearer a pyramid level's edge than this (px at that level)
+orb_patch_size: 31          # descriptor patch (OpenCV: 31 takes ORB's learned test pattern, any
+                            # other size a random one). The vocabulary must be trained on the same:
+                            # vocabularies for 31 and 23 are shipped. 23 with edge 14 is more
+                            # accurate on KITTI copies and ~35 % slower (README, SLAM)
+orb_edge_threshold: 19      # no keypoint nearer a pyramid level's edge than this (px at that level)
 
 # --- initialisation (two views, homography vs essential matrix) ---
 init_min_matches: 100       # matches needed to try

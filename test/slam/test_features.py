@@ -181,11 +181,19 @@ def test_shipped_vocabulary_has_a_coarse_level():
 
 def test_vocabulary_records_its_patch_and_the_system_refuses_another(tmp_path):
     """A vocabulary knows the ORB patch it was trained on (older files: OpenCV's default 31);
-    the shipped one matches the configured patch, and a SLAM system given a vocabulary of
-    another patch stops at start with one line naming the key."""
+    the shipped ones (31, 23) are found by the configured patch, and a SLAM system given a
+    vocabulary of another patch, or a patch with none shipped, stops at start with one line
+    naming the key."""
     from rescue_vslam.slam import SlamSystem, load_params
     params = load_params(overrides={"threaded": False})
-    assert Vocabulary.load().patch_size == params.orb_patch_size
+    assert Vocabulary.load(None, params.orb_patch_size).patch_size == params.orb_patch_size
+    assert Vocabulary.load(None, 23).patch_size == 23  # the other shipped one
+    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
+    small = SlamSystem(cam, load_params(overrides={"threaded": False, "orb_patch_size": 23,
+                                                   "orb_edge_threshold": 14}))
+    assert small.vocabulary.patch_size == 23 and small.extractor.orb.getPatchSize() == 23
+    with pytest.raises(InputError, match="orb_patch_size"):
+        SlamSystem(cam, load_params(overrides={"threaded": False, "orb_patch_size": 25}))
     rng = np.random.default_rng(0)
     vocab = train_vocabulary([rng.integers(0, 256, (200, 32), dtype=np.uint8)], k=10,
                              iterations=2)
@@ -195,7 +203,6 @@ def test_vocabulary_records_its_patch_and_the_system_refuses_another(tmp_path):
     assert Vocabulary.load(path).patch_size == 17
     np.savez(str(tmp_path / "old.npz"), words=vocab.words, idf=vocab.idf)
     assert Vocabulary.load(str(tmp_path / "old.npz")).patch_size == 31
-    cam = PinholeCamera(synthetic.FX, synthetic.FY, synthetic.CX, synthetic.CY)
     with pytest.raises(InputError, match="orb_patch_size") as info:
         SlamSystem(cam, load_params(overrides={"threaded": False, "vocabulary": path}))
     assert "\n" not in str(info.value) and "17" in str(info.value)

@@ -82,7 +82,7 @@ def pyramid_to_image_maps(width: int, height: int, scale_factor: float, n_levels
 class OrbExtractor:
     def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
                  fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6,
-                 patch_size: int = 23, edge_threshold: int = 14) -> None:
+                 patch_size: int = 31, edge_threshold: int = 19) -> None:
         self.n_features = n_features
         self.scale_factor = scale_factor
         self.cell_px = cell_px

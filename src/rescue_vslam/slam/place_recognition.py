@@ -13,7 +13,16 @@ import numpy as np
 from ..errors import InputError
 
 DEFAULT_VOCABULARY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data",
-                                  "orb_vocabulary.npz")
+                                  "orb_vocabulary.npz")  # for OpenCV's default 31-pixel patch
+
+
+def shipped_vocabulary(patch_size: int = 31) -> str:
+    """Path of the vocabulary shipped for ORB descriptors of ``patch_size`` pixels (31: the
+    default file; others ``orb_vocabulary_patch<N>.npz`` beside it, where one was trained)."""
+    if patch_size == 31:
+        return DEFAULT_VOCABULARY
+    return os.path.join(os.path.dirname(DEFAULT_VOCABULARY),
+                        "orb_vocabulary_patch%d.npz" % patch_size)
 
 
 def nearest(desc: np.ndarray, centres: np.ndarray) -> np.ndarray:
@@ -93,8 +102,15 @@ class Vocabulary:
         os.replace(tmp, path)
 
     @classmethod
-    def load(cls, path: Optional[str] = None) -> "Vocabulary":
-        path = path or DEFAULT_VOCABULARY
+    def load(cls, path: Optional[str] = None, patch_size: int = 31) -> "Vocabulary":
+        """The vocabulary at ``path``, or (None) the one shipped for ``patch_size``."""
+        if path is None:
+            path = shipped_vocabulary(patch_size)
+            if not os.path.isfile(path):
+                raise InputError("config key 'orb_patch_size': no vocabulary is shipped for "
+                                 "%d-pixel ORB patches (shipped: 23, 31); train one with python "
+                                 "-m rescue_vslam.slam.train_vocabulary --patch-size %d and set "
+                                 "'vocabulary'" % (patch_size, patch_size))
         if not os.path.isfile(path):
             raise InputError("vocabulary file not found: %s" % path)
         try:

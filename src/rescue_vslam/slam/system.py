@@ -45,7 +45,8 @@ class SlamSystem:
                                       params.grid_cell_px,
                                       patch_size=params.orb_patch_size,
                                       edge_threshold=params.orb_edge_threshold)
-        self.vocabulary = vocabulary if vocabulary is not None else Vocabulary.load(params.vocabulary)
+        self.vocabulary = vocabulary if vocabulary is not None else \
+            Vocabulary.load(params.vocabulary, params.orb_patch_size)
         check_vocabulary_patch(self.vocabulary, params.orb_patch_size)
         self.executor = None  # type: Optional[BaWorker]
         self.ba_runner = None

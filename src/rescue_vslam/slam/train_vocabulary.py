@@ -1,4 +1,5 @@
-"""Train the shipped ORB vocabulary (``data/orb_vocabulary.npz``).
+"""Train the shipped ORB vocabularies (``data/orb_vocabulary.npz`` for 31-pixel patches,
+``data/orb_vocabulary_patch23.npz`` for 23).
 
 Training images, none from the KITTI evaluation sequence: every 8th frame of OpenCV's
 ``vtest.avi`` (pedestrians, indoor/outdoor street scene), the Balbianello photos that ship
@@ -9,7 +10,9 @@ generated noise/blob textures.
         [--coarse C] [--patch-size P] [--edge-threshold E]
 
 The descriptors are taken with the ORB patch and border of ``config/slam.yaml`` unless given:
-a vocabulary only serves descriptors of the patch it was trained on (it records it).
+a vocabulary only serves descriptors of the patch it was trained on (it records it). The
+shipped 31-pixel file predates the border option and was trained with OpenCV's default border
+(31, ``--patch-size 31 --edge-threshold 31``); the 23-pixel one with ``--edge-threshold 14``.
 """
 
 import argparse
@@ -22,7 +25,7 @@ import cv2
 import numpy as np
 
 from .params import load_params
-from .place_recognition import DEFAULT_VOCABULARY, idf_over, train_vocabulary
+from .place_recognition import idf_over, shipped_vocabulary, train_vocabulary
 
 
 def _orb_descriptors(img: np.ndarray, orb) -> np.ndarray:
@@ -92,7 +95,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--video", default=os.path.join(os.path.dirname(__file__), "..", "..", "..",
                                                     "..", "shared", "data", "vtest.avi"))
-    ap.add_argument("--out", default=DEFAULT_VOCABULARY)
+    ap.add_argument("--out", default=None,
+                    help="default: the shipped file for the patch size")
     ap.add_argument("--words", type=int, default=1000)
     ap.add_argument("--coarse", type=int, default=16,
                     help="coarse centres above the words (0: a flat vocabulary)")
@@ -101,6 +105,8 @@ def main(argv=None) -> int:
     ap.add_argument("--patch-size", type=int, default=defaults.orb_patch_size)
     ap.add_argument("--edge-threshold", type=int, default=defaults.orb_edge_threshold)
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = shipped_vocabulary(args.patch_size)
     sets = collect(args.video, patch_size=args.patch_size, edge_threshold=args.edge_threshold)
     rng = np.random.default_rng(1)
     total = sum(len(s) for s in sets)
