@@ -57,7 +57,7 @@ def test_cli_writes_files_and_one_summary_line(small_folder, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case", ["missing", "empty", "unreadable", "sizes", "calib", "badcal",
-                                  "config"])
+                                  "config", "patch"])
 def test_bad_input_raises_and_writes_nothing(tmp_path, small_folder, case):
     src = os.path.join(small_folder, "image_l")
     calib = os.path.join(small_folder, "calib.txt")
@@ -88,11 +88,28 @@ def test_bad_input_raises_and_writes_nothing(tmp_path, small_folder, case):
         cfg = tmp_path / "c.yaml"
         cfg.write_text("ba_window: 0\n")
         extra = ["--config", str(cfg)]
+    elif case == "patch":  # no vocabulary is shipped for this ORB patch
+        cfg = tmp_path / "c.yaml"
+        cfg.write_text("orb_patch_size: 25\n")
+        extra = ["--config", str(cfg)]
     out = tmp_path / "out"
     with pytest.raises(InputError) as info:
         run_slam_command(_args([src, "--calib", calib, "--out", str(out), "--sync"] + extra))
     assert "\n" not in str(info.value)
     assert not out.exists() or not os.listdir(str(out))
+
+
+def test_cli_runs_with_the_other_shipped_orb_patch(small_folder, tmp_path, capsys):
+    """orb_patch_size 23 through --config: the CLI picks the vocabulary shipped for it."""
+    cfg = tmp_path / "p23.yaml"
+    cfg.write_text("orb_patch_size: 23\norb_edge_threshold: 14\n")
+    out = str(tmp_path / "out")
+    args = _args([os.path.join(small_folder, "image_l"), "--calib",
+                  os.path.join(small_folder, "calib.txt"), "--out", out, "--sync",
+                  "--config", str(cfg)])
+    assert run_slam_command(args) == 0
+    assert "pose=" in capsys.readouterr().out
+    assert len(read_tum(os.path.join(out, "trajectory_tum.txt"))[0]) >= 45
 
 
 def test_module_cli_exit_2_one_line(tmp_path):

@@ -35,7 +35,7 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         raise InputError("--fps must be > 0, got %r" % fps)
     fps = fps or frames.default_fps()
     gt_poses = read_kitti_poses(gt) if gt else None
-    vocab = Vocabulary.load(params.vocabulary)
+    vocab = Vocabulary.load(params.vocabulary, params.orb_patch_size)
     if out_dir:
         if os.path.exists(out_dir) and not os.path.isdir(out_dir):
             raise InputError("output path is not a folder: %s" % out_dir)
