@@ -11,7 +11,8 @@ grid_cell_px: 32            # cell size of the keypoint distribution grid
 orb_patch_size: 31          # descriptor patch (OpenCV: 31 takes ORB's learned test pattern, any
                             # other size a random one). The vocabulary must be trained on the same:
                             # vocabularies for 31 and 23 are shipped. 23 with edge 14 is more
-                            # accurate on KITTI copies and ~35 % slower (README, SLAM)
+                            # accurate on KITTI copies but makes more map points: 12 against 19
+                            # fps on the clip (README, SLAM)
 orb_edge_threshold: 19      # no keypoint nearer a pyramid level's edge than this (px at that level)
 
 # --- initialisation (two views, homography vs essential matrix) ---
