@@ -107,10 +107,12 @@ class Vocabulary:
         if path is None:
             path = shipped_vocabulary(patch_size)
             if not os.path.isfile(path):
+                shipped = sorted(p for p in range(2, 256) if os.path.isfile(shipped_vocabulary(p)))
                 raise InputError("config key 'orb_patch_size': no vocabulary is shipped for "
-                                 "%d-pixel ORB patches (shipped: 23, 31); train one with python "
+                                 "%d-pixel ORB patches (shipped: %s); train one with python "
                                  "-m rescue_vslam.slam.train_vocabulary --patch-size %d and set "
-                                 "'vocabulary'" % (patch_size, patch_size))
+                                 "'vocabulary'" % (patch_size, ", ".join(map(str, shipped)),
+                                                   patch_size))
         if not os.path.isfile(path):
             raise InputError("vocabulary file not found: %s" % path)
         try:
