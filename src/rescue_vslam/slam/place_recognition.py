@@ -134,6 +134,15 @@ class Vocabulary:
         return cls(words, idf, coarse, word_coarse, patch)
 
 
+def vocabulary_for(params) -> Vocabulary:
+    """The vocabulary SLAM parameters ask for (``vocabulary``, or the one shipped for
+    ``orb_patch_size``), checked against that patch: the one way the library, the CLI and the
+    node load it."""
+    vocabulary = Vocabulary.load(params.vocabulary, params.orb_patch_size)
+    check_vocabulary_patch(vocabulary, params.orb_patch_size)
+    return vocabulary
+
+
 def check_vocabulary_patch(vocabulary: Vocabulary, patch_size: int) -> None:
     """Descriptors of another ORB patch (another size, or 31's learned pattern against a random
     one) land on unrelated words: place recognition would fail quietly, so refuse at start."""

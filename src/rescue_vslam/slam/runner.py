@@ -15,7 +15,7 @@ from .features import Frame
 from .evaluation import ate, evaluate_against_kitti, read_kitti_poses
 from .export import atomic_write, ply_text, tum_text
 from .params import load_params
-from .place_recognition import Vocabulary
+from .place_recognition import vocabulary_for
 from .plot import plot_top_view
 from .sources import FrameSource
 from .system import SlamSystem
@@ -35,7 +35,7 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         raise InputError("--fps must be > 0, got %r" % fps)
     fps = fps or frames.default_fps()
     gt_poses = read_kitti_poses(gt) if gt else None
-    vocab = Vocabulary.load(params.vocabulary, params.orb_patch_size)
+    vocab = vocabulary_for(params)
     if out_dir:
         if os.path.exists(out_dir) and not os.path.isdir(out_dir):
             raise InputError("output path is not a folder: %s" % out_dir)

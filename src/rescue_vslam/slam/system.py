@@ -22,7 +22,8 @@ from .keyframes import KeyframePolicy, median_depth
 from .local_mapping import BackgroundBa, LocalMapper
 from .loop_closure import LoopCloser
 from .map import KeyFrame, Map
-from .place_recognition import KeyframeDatabase, Vocabulary, check_vocabulary_patch
+from .place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
+                                vocabulary_for)
 from .timing import StageTimers, limit_blas_threads
 from .tracking import Tracker, TrackingState
 
@@ -45,9 +46,11 @@ class SlamSystem:
                                       params.grid_cell_px,
                                       patch_size=params.orb_patch_size,
                                       edge_threshold=params.orb_edge_threshold)
-        self.vocabulary = vocabulary if vocabulary is not None else \
-            Vocabulary.load(params.vocabulary, params.orb_patch_size)
-        check_vocabulary_patch(self.vocabulary, params.orb_patch_size)
+        if vocabulary is None:
+            vocabulary = vocabulary_for(params)
+        else:
+            check_vocabulary_patch(vocabulary, params.orb_patch_size)
+        self.vocabulary = vocabulary
         self.executor = None  # type: Optional[BaWorker]
         self.ba_runner = None
         if params.threaded:
