@@ -124,3 +124,39 @@ def test_two_rounds_without_outliers_give_the_same_optimum(seed):
     assert e1 < 1e-6 * e0
     assert _centre_error(poses, T_cw) < 1e-4
     assert np.abs(pts - X).max() < 1e-3
+
+
+def _mixed_scales(obs_pt, rng):
+    """Keypoint scales as the pyramid gives them: 1.2^level, levels 0-7."""
+    return 1.2 ** rng.integers(0, 8, len(obs_pt)).astype(np.float64)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_points_first_elimination_reaches_gtsams_default_optimum(seed):
+    """Eliminating every point before the poses, by sequential Cholesky, is only a faster way
+    to the same optimum as GTSAM's default order (COLAMD, multifrontal): two rounds, gross
+    outliers and mixed keypoint scales, the same poses and points to 1e-6."""
+    T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
+    sigma = _mixed_scales(obs_pt, np.random.default_rng(seed))
+    args = (T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 2.45, 10, 5)
+    fast = ba.local_ba_problem(*args, points_first=True)
+    default = ba.local_ba_problem(*args, points_first=False)
+    assert np.abs(fast[0] - default[0]).max() < 1e-6
+    assert np.abs(fast[1] - default[1]).max() < 1e-6
+    assert abs(fast[3] - default[3]) < 1e-6 * default[2]
+
+
+def test_the_initial_error_is_each_observations_huber_cost_at_its_own_scale():
+    """The factor graph holds each observation with its own keypoint's scale and at its own
+    keyframe and point: its initial error is the Huber cost of the residuals whitened by
+    those scales, computed here without GTSAM (Huber k = 2.45 on the residual's norm)."""
+    T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(7)
+    sigma = _mixed_scales(obs_pt, np.random.default_rng(7))
+    k = 2.45
+    _, _, e0, _ = ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, k, 1)
+    e2, _ = ba.reprojection_chi2(T0, X0, obs_kf, obs_pt, uv, sigma, K4)
+    r = np.sqrt(e2)
+    huber = np.where(r <= k, 0.5 * r ** 2, k * r - 0.5 * k * k)
+    assert len(np.unique(sigma)) == 8
+    assert abs(e0 - huber.sum()) < 1e-6 * huber.sum()

@@ -23,12 +23,16 @@ def _gtsam():
 def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
                      obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
                      K: Tuple[float, float, float, float], huber: float, iterations: int,
-                     first_pass: int = 0) -> Tuple[np.ndarray, np.ndarray, float, float]:
+                     first_pass: int = 0, points_first: bool = True
+                     ) -> Tuple[np.ndarray, np.ndarray, float, float]:
     """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM; fixed poses stay.
     With ``0 < first_pass < iterations``, as ORB-SLAM's local BA: ``first_pass`` iterations
     with every observation, then the rest without those whose error is then beyond
     chi2(2, 0.95) or behind the camera (a point left with under two views keeps all of its
-    own). Returns poses, points, initial error and final error (over every observation)."""
+    own). ``points_first``: the linear systems are solved by eliminating every point, then
+    the poses (the Schur order), by sequential Cholesky; else by GTSAM's default (COLAMD
+    order, multifrontal Cholesky). The same optimum, in less time. Returns poses, points,
+    initial error and final error (over every observation)."""
     gtsam = _gtsam()
     X = gtsam.symbol_shorthand.X
     L = gtsam.symbol_shorthand.L
@@ -45,18 +49,20 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     for j in range(len(points)):
         values.insert(L(j), points[j])
     huber_m = gtsam.noiseModel.mEstimator.Huber.Create(huber)
-    models = {}
-    for k in range(len(obs_kf)):
-        s = float(obs_sigma[k])
-        model = models.get(s)
-        if model is None:
-            model = gtsam.noiseModel.Robust.Create(huber_m, gtsam.noiseModel.Isotropic.Sigma(2, s))
-            models[s] = model
-        graph.add(gtsam.GenericProjectionFactorCal3_S2(obs_uv[k], model, X(int(obs_kf[k])),
-                                                        L(int(obs_pt[k])), cal))
+    sigmas, sigma_index = np.unique(np.asarray(obs_sigma, dtype=np.float64), return_inverse=True)
+    models = [gtsam.noiseModel.Robust.Create(huber_m, gtsam.noiseModel.Isotropic.Sigma(2, float(s)))
+              for s in sigmas]
+    # GTSAM symbols are the letter in the top byte plus the index: keys made in one go
+    pose_keys = (X(0) + np.asarray(obs_kf, dtype=np.int64)).tolist()
+    point_keys = (L(0) + np.asarray(obs_pt, dtype=np.int64)).tolist()
+    factor = gtsam.GenericProjectionFactorCal3_S2
+    for uv, m, xk, lk in zip(np.asarray(obs_uv, dtype=np.float64), sigma_index.tolist(),
+                             pose_keys, point_keys):
+        graph.add(factor(uv, models[m], xk, lk, cal))
     e0 = graph.error(values)
+    order = points_first_ordering(gtsam, len(points), len(T_cw)) if points_first else None
     if 0 < first_pass < iterations:
-        result = _levenberg_marquardt(gtsam, graph, values, first_pass)
+        result = _levenberg_marquardt(gtsam, graph, values, first_pass, order)
         poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
         e2, z = reprojection_chi2(poses, pts, obs_kf, obs_pt, obs_uv, obs_sigma, K)
         keep = (e2 <= CHI2_2D) & (z > 0)
@@ -67,20 +73,37 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
             n_priors = int(np.count_nonzero(fixed))  # the priors come first in ``graph``
             for k in list(range(n_priors)) + (n_priors + np.flatnonzero(keep)).tolist():
                 inliers.add(graph.at(k))
-        result = _levenberg_marquardt(gtsam, inliers, result, iterations - first_pass)
+        result = _levenberg_marquardt(gtsam, inliers, result, iterations - first_pass, order)
     else:
-        result = _levenberg_marquardt(gtsam, graph, values, iterations)
+        result = _levenberg_marquardt(gtsam, graph, values, iterations, order)
     e1 = graph.error(result)
     poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
     return poses, pts, e0, e1
 
 
-def _levenberg_marquardt(gtsam, graph, values, iterations: int):
+def _levenberg_marquardt(gtsam, graph, values, iterations: int, ordering=None):
+    """GTSAM's Levenberg-Marquardt; with ``ordering``, that elimination order solved by
+    sequential Cholesky."""
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(iterations)
     params.setRelativeErrorTol(1e-4)
     params.setlambdaInitial(1.0)
+    if ordering is not None:
+        params.setOrdering(ordering)
+        params.setLinearSolverType("SEQUENTIAL_CHOLESKY")
     return gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+
+
+def points_first_ordering(gtsam, n_points: int, n_poses: int):
+    """Elimination order for BA: every point L(j), then every pose X(i) (the Schur order)."""
+    order = gtsam.Ordering()
+    L = gtsam.symbol_shorthand.L
+    X = gtsam.symbol_shorthand.X
+    for j in range(n_points):
+        order.push_back(L(j))
+    for i in range(n_poses):
+        order.push_back(X(i))
+    return order
 
 
 def _poses_and_points(gtsam, result, n_poses: int, n_points: int
