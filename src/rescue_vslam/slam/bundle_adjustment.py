@@ -129,6 +129,35 @@ def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
     return e2, z
 
 
+def _pose_jacobians(Pc: np.ndarray, iz: np.ndarray, w: np.ndarray, fx: float, fy: float
+                    ) -> Tuple[np.ndarray, np.ndarray]:
+    """Jacobians (N, 6) of the whitened residuals u, v with respect to a left perturbation of
+    the pose (rotation, translation), at camera points Pc (N, 3) with inverse depths iz and
+    weights w: [Pc x d, d] with d the derivative by the camera point. Written out column by
+    column (d has a zero component): the same numbers as ``np.cross``, without its overhead
+    on a few hundred rows."""
+    x, y, z = Pc[:, 0], Pc[:, 1], Pc[:, 2]
+    du_x = fx * iz * w
+    du_z = -fx * x * iz * iz * w
+    dv_y = fy * iz * w
+    dv_z = -fy * y * iz * iz * w
+    Ju = np.empty((len(Pc), 6))
+    Ju[:, 0] = y * du_z
+    Ju[:, 1] = z * du_x - x * du_z
+    Ju[:, 2] = -(y * du_x)
+    Ju[:, 3] = du_x
+    Ju[:, 4] = 0.0
+    Ju[:, 5] = du_z
+    Jv = np.empty((len(Pc), 6))
+    Jv[:, 0] = y * dv_z - z * dv_y
+    Jv[:, 1] = -(x * dv_z)
+    Jv[:, 2] = x * dv_y
+    Jv[:, 3] = 0.0
+    Jv[:, 4] = dv_y
+    Jv[:, 5] = dv_z
+    return Ju, Jv
+
+
 def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarray,
                   K: Tuple[float, float, float, float], huber: float = 2.45, rounds: int = 3,
                   iterations: int = 8) -> Tuple[np.ndarray, np.ndarray]:
@@ -157,10 +186,7 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
             rv = (fy * Pc[:, 1] * iz + cy - uvi[:, 1]) * wi
             e2 = ru * ru + rv * rv
             w = np.where(e2 <= huber2, 1.0, huber / np.sqrt(np.maximum(e2, 1e-12)))
-            du = np.stack([fx * iz, np.zeros_like(iz), -fx * Pc[:, 0] * iz * iz], axis=1) * wi[:, None]
-            dv = np.stack([np.zeros_like(iz), fy * iz, -fy * Pc[:, 1] * iz * iz], axis=1) * wi[:, None]
-            Ju = np.concatenate([np.cross(Pc, du), du], axis=1)  # d r / d(rotation, translation)
-            Jv = np.concatenate([np.cross(Pc, dv), dv], axis=1)
+            Ju, Jv = _pose_jacobians(Pc, iz, wi, fx, fy)
             H = (Ju * w[:, None]).T @ Ju + (Jv * w[:, None]).T @ Jv
             g = (Ju * (w * ru)[:, None]).sum(axis=0) + (Jv * (w * rv)[:, None]).sum(axis=0)
             H[np.diag_indices(6)] += 1e-9 + 1e-6 * np.diag(H)
