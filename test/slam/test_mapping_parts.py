@@ -219,3 +219,25 @@ def test_a_started_ba_worker_given_to_the_system_is_used_and_closed_with_it():
     unused = BaWorker()
     SlamSystem(cam, load_params(overrides={"threaded": False}), ba_worker=unused).close()
     assert unused.proc.wait(timeout=10) == 0  # not needed without threads: closed at once
+
+
+def test_every_bundle_adjustment_gets_the_configured_stop(straight_seq, synthetic_camera,
+                                                          monkeypatch):
+    """``ba_min_relative_decrease`` from the config reaches every BA of a run: at the start,
+    each local BA and the final one."""
+    import rescue_vslam.slam.local_mapping as mapping_module
+    import rescue_vslam.slam.system as system_module
+    from slam_helpers import run_system
+    seen = []
+
+    def spy(real):
+        def call(*args):
+            seen.append(args[11])
+            return real(*args)
+        return call
+
+    monkeypatch.setattr(mapping_module, "local_ba_problem", spy(mapping_module.local_ba_problem))
+    monkeypatch.setattr(system_module, "local_ba_problem", spy(system_module.local_ba_problem))
+    system = run_system(straight_seq, synthetic_camera, ba_min_relative_decrease=0.0037)
+    assert len(seen) >= 5 and system.init_frame is not None
+    assert set(seen) == {0.0037}

@@ -19,6 +19,7 @@ def test_defaults_have_every_key():
     ("orb_scale_factor: 1.0\n", "orb_scale_factor"),
     ("orb_patch_size: 3\n", "orb_patch_size"),
     ("orb_edge_threshold: 2.5\n", "orb_edge_threshold"),
+    ("ba_min_relative_decrease: -0.1\n", "ba_min_relative_decrease"),
 ])
 def test_bad_config_names_the_key(tmp_path, text, key):
     path = tmp_path / "slam.yaml"

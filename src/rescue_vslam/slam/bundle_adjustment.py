@@ -23,13 +23,14 @@ def _gtsam():
 def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
                      obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
                      K: Tuple[float, float, float, float], huber: float, iterations: int,
-                     first_pass: int = 0, points_first: bool = True
+                     first_pass: int = 0, min_decrease: float = 1e-3, points_first: bool = True
                      ) -> Tuple[np.ndarray, np.ndarray, float, float]:
     """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM; fixed poses stay.
     With ``0 < first_pass < iterations``, as ORB-SLAM's local BA: ``first_pass`` iterations
     with every observation, then the rest without those whose error is then beyond
     chi2(2, 0.95) or behind the camera (a point left with under two views keeps all of its
-    own). ``points_first``: the linear systems are solved by eliminating every point, then
+    own). A round ends early once an iteration lowers the cost by less than ``min_decrease``
+    of it (GTSAM's relative error tolerance). ``points_first``: the linear systems are solved by eliminating every point, then
     the poses (the Schur order), by sequential Cholesky; else by GTSAM's default (COLAMD
     order, multifrontal Cholesky). The same optimum, in less time. Returns poses, points,
     initial error and final error (over every observation)."""
@@ -62,7 +63,7 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     e0 = graph.error(values)
     order = points_first_ordering(gtsam, len(points), len(T_cw)) if points_first else None
     if 0 < first_pass < iterations:
-        result = _levenberg_marquardt(gtsam, graph, values, first_pass, order)
+        result = _levenberg_marquardt(gtsam, graph, values, first_pass, min_decrease, order)
         poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
         e2, z = reprojection_chi2(poses, pts, obs_kf, obs_pt, obs_uv, obs_sigma, K)
         keep = (e2 <= CHI2_2D) & (z > 0)
@@ -73,20 +74,22 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
             n_priors = int(np.count_nonzero(fixed))  # the priors come first in ``graph``
             for k in list(range(n_priors)) + (n_priors + np.flatnonzero(keep)).tolist():
                 inliers.add(graph.at(k))
-        result = _levenberg_marquardt(gtsam, inliers, result, iterations - first_pass, order)
+        result = _levenberg_marquardt(gtsam, inliers, result, iterations - first_pass, min_decrease,
+                                      order)
     else:
-        result = _levenberg_marquardt(gtsam, graph, values, iterations, order)
+        result = _levenberg_marquardt(gtsam, graph, values, iterations, min_decrease, order)
     e1 = graph.error(result)
     poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
     return poses, pts, e0, e1
 
 
-def _levenberg_marquardt(gtsam, graph, values, iterations: int, ordering=None):
+def _levenberg_marquardt(gtsam, graph, values, iterations: int, min_decrease: float,
+                         ordering=None):
     """GTSAM's Levenberg-Marquardt; with ``ordering``, that elimination order solved by
     sequential Cholesky."""
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(iterations)
-    params.setRelativeErrorTol(1e-4)
+    params.setRelativeErrorTol(min_decrease)
     params.setlambdaInitial(1.0)
     if ordering is not None:
         params.setOrdering(ordering)

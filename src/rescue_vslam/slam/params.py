@@ -89,6 +89,7 @@ CHECKS = {
     "ba_fixed": _int_min(1),
     "ba_iterations": _int_min(1),
     "ba_first_pass_iterations": _int_min(0),
+    "ba_min_relative_decrease": _range(0.0, 1.0),
     "ba_huber_px": _range(0.0, 1000.0, lo_open=True),
     "redundant_kf_ratio": _range(0.0, 1.0, lo_open=True),
     "loop_closure": _bool,
