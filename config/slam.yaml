@@ -61,7 +61,8 @@ ba_first_pass_iterations: 5 # of those, with every observation; the rest without
                             # beyond chi2(2, 0.95), as ORB-SLAM's local BA (0: one round). Also in
                             # the BA at initialisation and at the end (there: 5 of 20)
 ba_min_relative_decrease: 0.001 # a round ends once an iteration lowers the cost by less than
-                            # this share of it (GTSAM's relative error tolerance; 0: only once it stops falling)
+                            # this share of it (GTSAM's relative error tolerance; 0: only once
+                            # the cost stops falling)
 ba_huber_px: 2.45           # Huber threshold on reprojection error (sqrt(chi2(2, 0.95)))
 redundant_kf_ratio: 0.9     # a keyframe whose points are seen this often elsewhere is culled
 

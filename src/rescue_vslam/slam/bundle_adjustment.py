@@ -30,10 +30,10 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     with every observation, then the rest without those whose error is then beyond
     chi2(2, 0.95) or behind the camera (a point left with under two views keeps all of its
     own). A round ends early once an iteration lowers the cost by less than ``min_decrease``
-    of it (GTSAM's relative error tolerance). ``points_first``: the linear systems are solved by eliminating every point, then
-    the poses (the Schur order), by sequential Cholesky; else by GTSAM's default (COLAMD
-    order, multifrontal Cholesky). The same optimum, in less time. Returns poses, points,
-    initial error and final error (over every observation)."""
+    of it (GTSAM's relative error tolerance). ``points_first``: the linear systems are solved
+    by eliminating every point, then the poses (the Schur order), by sequential Cholesky; else
+    by GTSAM's default (COLAMD order, multifrontal Cholesky): the same optimum, in less time.
+    Returns poses, points, initial error and final error (over every observation)."""
     gtsam = _gtsam()
     X = gtsam.symbol_shorthand.X
     L = gtsam.symbol_shorthand.L
