@@ -41,10 +41,11 @@ def _perturbed(T_cw, X, fixed, rng, rot=0.01, trans=0.05, point=0.1):
     return T0, X + rng.normal(0, point, X.shape)
 
 
-def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=2.45, iterations=20, first_pass=0):
+def _solve(T0, fixed, X0, obs_kf, obs_pt, uv, huber=2.45, iterations=20, first_pass=0,
+           min_decrease=1e-3):
     sigma = np.ones(len(obs_kf))
     return ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, huber, iterations,
-                               first_pass)
+                               first_pass, min_decrease)
 
 
 def _with_gross_outliers(seed, share=0.05):
@@ -184,9 +185,7 @@ def _final_costs(seed, stops):
     outliers, for each of ``stops`` (``min_decrease``)."""
     T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
     uv = uv + np.random.default_rng(seed).normal(0.0, 1.0, uv.shape)
-    sigma = np.ones(len(uv))
-    return [ba.local_ba_problem(T0, fixed, X0, obs_kf, obs_pt, uv, sigma, K4, 2.45, 20, 0, stop)[3]
-            for stop in stops]
+    return [_solve(T0, fixed, X0, obs_kf, obs_pt, uv, min_decrease=stop)[3] for stop in stops]
 
 
 @settings(max_examples=8, deadline=None)
