@@ -1,5 +1,5 @@
 """Plain reference implementations the benchmarks compare against (same moves and rules as
-rescue_vslam.planning: 8-connected, sqrt(2) diagonals, no corner cutting)."""
+rescue_vslam.planning.astar: 8-connected, sqrt(2) diagonals, no corner cutting)."""
 
 import heapq
 import math

@@ -2,7 +2,7 @@
 """Regenerates the README's pictures in bench/figures/ from a real vtest.avi frame (frame 100)
 with a hand-drawn obstacle mask, and the SLAM top view on the KITTI frames and the
 position error on its held-out variants (bench/kitti_variants.py):
-./rescue env python bench/make_figures.py"""
+./rescue env python -m bench.make_figures"""
 
 import contextlib
 import os
@@ -14,12 +14,10 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "src"))
-sys.path.insert(0, HERE)
 
-from rescue_vslam.config import load_config  # noqa: E402
-from rescue_vslam.modes import annotate, run_image  # noqa: E402
-from rescue_vslam.pipeline import Pipeline  # noqa: E402
+from rescue_vslam.params.loader import load_config
+from rescue_vslam.app.modes import annotate, run_image
+from rescue_vslam.app.pipeline import Pipeline
 
 
 def main():
@@ -58,7 +56,7 @@ def main():
 
 def slam_figure(figures):
     """Top view of ./rescue slam on the KITTI frames with the aligned ground truth."""
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
     if not os.path.isdir(kitti):
         print("no KITTI frames in %s: SLAM figure skipped" % kitti, file=sys.stderr)
@@ -77,10 +75,10 @@ def variants_figure(figures):
     original KITTI frame number (so the same stretch of road lines up across variants)."""
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from kitti_variants import VARIANTS, frame_order, parts_of, variant_in_temp_folder
-    from rescue_vslam.plots import colormap
+    from bench.kitti_variants import VARIANTS, frame_order, parts_of, variant_in_temp_folder
+    from rescue_vslam.viz.cost_plots import colormap
     from rescue_vslam.slam.evaluation import ate, read_kitti_poses
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     kitti = os.path.join(ROOT, ".cache", "data", "kitti06_0000_0050")
     if not os.path.isdir(kitti):
         print("no KITTI frames in %s: variants figure skipped" % kitti, file=sys.stderr)

@@ -11,8 +11,8 @@ default video at its own 10 Hz, measured from outside by a listener node:
 
 ``run(results)`` (called by bench/run.py) puts them under ``results["ros"]`` and prints a table.
 The stack runs in a child process with its own ROS master on a free port and its own ROS_HOME,
-so nothing is left running and nothing else is disturbed. ``python bench/ros_bench.py
-[--frames N]`` runs it alone.
+so nothing is left running and nothing else is disturbed. ``python -m bench.ros_bench
+[--frames N]`` (from the repository root) runs it alone.
 """
 
 import argparse
@@ -29,8 +29,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-from machine import machine_line  # noqa: E402
+from bench.machine import machine_line
 DEFAULT_FRAMES = 300          # 30 s of the default video at 10 Hz
 NODES = ("camera_node", "slam_node", "detector_node", "planner_node", "recorder_node")
 TARGETS = {"latency_ratio_max": 1.5, "recorded_ratio_min": 0.8, "stack_rss_mb_max": 1536.0}
@@ -275,9 +274,9 @@ def run(results: dict, frames: int = DEFAULT_FRAMES, video: str = "") -> None:
     handle, out_json = tempfile.mkstemp(suffix=".json")
     os.close(handle)
     try:
-        proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", out_json,
+        proc = subprocess.run([sys.executable, "-m", "bench.ros_bench", "--child", out_json,
                                "--frames", str(frames), "--video", video],
-                              timeout=frames / 10.0 * 3 + 300)
+                              cwd=ROOT, timeout=frames / 10.0 * 3 + 300)
         with open(out_json) as handle:
             text = handle.read()
         if proc.returncode != 0 or not text:

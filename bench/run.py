@@ -6,6 +6,7 @@ runs a subset; ``--quick`` shrinks the workloads (for a smoke run).
 """
 
 import argparse
+import importlib
 import json
 import os
 import statistics
@@ -16,15 +17,13 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "src"))
 
-from baselines import networkx_astar, networkx_grid, plain_astar, plain_cost_field  # noqa: E402
-from machine import machine  # noqa: E402
-from rescue_vslam.config import load_config  # noqa: E402
-from rescue_vslam.detection import make_detection  # noqa: E402
-from rescue_vslam.planning import astar, cost_field, path_cost  # noqa: E402
-from rescue_vslam.pipeline import plan_frame  # noqa: E402
+from bench.baselines import networkx_astar, networkx_grid, plain_astar, plain_cost_field
+from bench.machine import machine
+from rescue_vslam.params.loader import load_config
+from rescue_vslam.detection.detector import make_detection
+from rescue_vslam.planning.astar import astar, cost_field, path_cost
+from rescue_vslam.app.pipeline import plan_frame
 
 SECTIONS = ("planning", "detector", "video", "slam", "ros")
 
@@ -169,7 +168,7 @@ def vtest_frames(count):
 def bench_detector(frames):
     """Our wrapper's detect() next to a plain YOLO.predict on the same frames, interleaved."""
     from ultralytics import YOLO
-    from rescue_vslam.detection import Detector
+    from rescue_vslam.detection.detector import Detector
     ours = Detector(min_conf=0.25, classes=[0])
     plain = YOLO(ours.model_path, task="detect")
     plain.predict(frames[0], conf=0.25, classes=[0], batch=1, verbose=False)
@@ -185,8 +184,8 @@ def bench_detector(frames):
 
 def bench_video(frame_count, out_dir):
     """Video mode end to end (reading, detection, planning, drawing, mp4, CSV) on vtest.avi."""
-    import rescue_vslam.modes as modes
-    from rescue_vslam.detection import Detector
+    import rescue_vslam.app.modes as modes
+    from rescue_vslam.detection.detector import Detector
     video, frames = vtest_frames(frame_count)
     detector = Detector(min_conf=0.25, classes=[0])
     # baseline: detector alone on the same frames (the floor video mode cannot beat)
@@ -257,7 +256,7 @@ def print_table(results):
 
 
 def write_json_atomic(path, data):
-    from rescue_vslam.outputs import atomic_write_bytes
+    from rescue_vslam.io.outputs import atomic_write_bytes
     os.makedirs(os.path.dirname(path), exist_ok=True)
     atomic_write_bytes(path, (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())
 
@@ -293,7 +292,7 @@ def main(argv=None):
     for name in ("slam", "ros"):
         if name in sections:
             try:
-                module = __import__("%s_bench" % name)
+                module = importlib.import_module("bench.%s_bench" % name)
             except ImportError as exc:
                 results[name] = {"skipped": "bench/%s_bench.py not importable: %s" % (name, exc)}
                 continue

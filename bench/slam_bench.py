@@ -2,14 +2,13 @@
 (the ``./rescue slam`` code path, default config) next to a plain frame-to-frame
 essential-matrix ORB VO baseline run here too; pose ratio and time per stage.
 
-``run(results)`` fills ``results["slam"]`` (plain JSON); ``python bench/slam_bench.py`` prints it.
+``run(results)`` fills ``results["slam"]`` (plain JSON); ``python -m bench.slam_bench`` prints it.
 """
 
 import glob
 import json
 import os
 import platform
-import sys
 import time
 from typing import Any, Dict
 
@@ -18,8 +17,6 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "src"))
-sys.path.insert(0, HERE)
 
 DATA = os.path.normpath(os.path.join(ROOT, "..", "shared", "data", "kitti06_0000_0050"))
 
@@ -68,7 +65,7 @@ def _ate(poses: Dict[int, np.ndarray], gt: np.ndarray) -> float:
 
 def run(results: Dict[str, Any]) -> None:
     from rescue_vslam.slam.evaluation import read_kitti_poses
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     folder = os.path.join(DATA, "image_l")
     calib = os.path.join(DATA, "calib.txt")
     gt_path = os.path.join(DATA, "poses.txt")
@@ -151,9 +148,9 @@ def run(results: Dict[str, Any]) -> None:
 def held_out_variants(src: str) -> Dict[str, Any]:
     """Default SLAM and the baseline VO on each variant of the clip (bench/kitti_variants.py):
     sequences nothing was tuned on. One run each (SLAM results are deterministic)."""
-    from kitti_variants import DITHER_SEEDS, VARIANTS, variant_in_temp_folder
+    from bench.kitti_variants import DITHER_SEEDS, VARIANTS, variant_in_temp_folder
     from rescue_vslam.slam.evaluation import read_kitti_poses
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
 
     def slam_and_vo(name, seed=0, with_vo=True):
         with variant_in_temp_folder(src, name, seed) as paths:

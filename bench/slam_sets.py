@@ -3,8 +3,8 @@
 (a change that keeps every optimum the same, only the last bits of the arithmetic, moved the
 clip from 0.038 to 0.072 m and a 20-run mean by up to 0.04 m; see README, SLAM).
 
-    ./rescue env python bench/slam_sets.py --out out/sets_A.json [--config my_slam.yaml]
-    ./rescue env python bench/slam_sets.py --compare out/sets_A.json out/sets_B.json
+    ./rescue env python -m bench.slam_sets --out out/sets_A.json [--config my_slam.yaml]
+    ./rescue env python -m bench.slam_sets --compare out/sets_A.json out/sets_B.json
 
 The runs: the KITTI clip with 60 seeds of +-1 grey level dither, and the ten held-out variants
 (bench/kitti_variants.py) clean and with dither seeds 41 and 42: 90 runs, each through the
@@ -24,14 +24,12 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "src"))
-sys.path.insert(0, HERE)
 
-from kitti_variants import VARIANTS, variant_in_temp_folder  # noqa: E402
-from machine import machine_line  # noqa: E402
-from slam_bench import DATA  # noqa: E402
-from rescue_vslam.errors import InputError  # noqa: E402
-from rescue_vslam.slam.export import atomic_write  # noqa: E402
+from bench.kitti_variants import VARIANTS, variant_in_temp_folder
+from bench.machine import machine_line
+from bench.slam_bench import DATA
+from rescue_vslam.errors import InputError
+from rescue_vslam.io.slam_files import atomic_write
 
 DITHER_RUNS = tuple(range(1, 61))
 VARIANT_SEEDS = (0, 41, 42)  # 0: the variant as it is; others: with that dither seed
@@ -76,7 +74,7 @@ def paired_summary(a: Dict[str, dict], b: Dict[str, dict], min_pose: float = 0.9
 
 def run_sets(out: str, config: Optional[str], only: Optional[int], shard: Tuple[int, int] = (1, 1)
              ) -> dict:
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     results = {"machine": machine_line(), "config": config, "runs": {}}
     runs = shard_runs(shard)
     runs = runs[:only] if only else runs

@@ -1,15 +1,10 @@
 """Shared fixtures for the library tests (plain pytest; the rostests live in test/ros/)."""
 
 import os
-import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lib_helpers import ROOT, SHARED, SRC  # noqa: E402
-
-if SRC not in sys.path:
-    sys.path.insert(0, SRC)
+from lib_helpers import ROOT, SHARED
 
 collect_ignore = ["ros"]
 
@@ -36,11 +31,11 @@ def assets_dir() -> str:
 
 @pytest.fixture(scope="session")
 def detector():
-    from rescue_vslam.detection import Detector
+    from rescue_vslam.detection.detector import Detector
     return Detector(min_conf=0.25, classes=[0])
 
 
 @pytest.fixture(scope="session")
 def config():
-    from rescue_vslam.config import load_config
+    from rescue_vslam.params.loader import load_config
     return load_config()

@@ -1,7 +1,7 @@
 import pytest
 import yaml
 
-from rescue_vslam.config import KEYS, load_config
+from rescue_vslam.params.loader import KEYS, load_config
 from rescue_vslam.errors import InputError
 
 

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from rescue_vslam.detection import (Detector, check_model_path, detections_from_arrays,
+from rescue_vslam.detection.detector import (Detector, check_model_path, detections_from_arrays,
                                     make_detection)
 from rescue_vslam.errors import InputError
 

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from rescue_vslam import gridmaps
-from rescue_vslam.planning import cost_field
+from rescue_vslam.planning import gridmaps
+from rescue_vslam.planning.astar import cost_field
 
 
 def test_occupancy_data_is_0_or_100_row_major():

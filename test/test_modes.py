@@ -6,8 +6,8 @@ import os
 import cv2
 import numpy as np
 
-from rescue_vslam.modes import run_image, run_video
-from rescue_vslam.outputs import CSV_HEADER, REFERENCE_FILES, reference_indices
+from rescue_vslam.app.modes import run_image, run_video
+from rescue_vslam.io.outputs import CSV_HEADER, REFERENCE_FILES, reference_indices
 
 
 def current_umask():

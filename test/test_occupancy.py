@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.occupancy import build_occupancy, cell_bounds
+from rescue_vslam.planning.occupancy import build_occupancy, cell_bounds
 
 
 def reference_occupancy(mask, rows, cols):

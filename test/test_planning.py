@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.planning import astar, cost_field, path_cost, reachable_cells
+from rescue_vslam.planning.astar import astar, cost_field, path_cost, reachable_cells
 
 SQRT2 = math.sqrt(2)
 

@@ -1,7 +1,7 @@
 import pytest
 from hypothesis import given, strategies as st
 
-from rescue_vslam.recommendation import rank_by_score, recommendation_scores
+from rescue_vslam.planning.recommendation import rank_by_score, recommendation_scores
 
 
 def test_one_person_gets_full_conf_and_no_path_or_distance_penalty():

@@ -1,7 +1,7 @@
 import pytest
 from hypothesis import given, strategies as st
 
-from rescue_vslam.sectors import cell_label, grid_cell, row_letters, sector_label
+from rescue_vslam.planning.sectors import cell_label, grid_cell, row_letters, sector_label
 
 
 @pytest.mark.parametrize("x,y,label", [

@@ -1,5 +1,5 @@
 import sys
 
-from .cli import main
+from rescue_vslam.app.cli import main
 
 sys.exit(main())

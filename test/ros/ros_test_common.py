@@ -25,11 +25,8 @@ def default_video():
 
 
 def image_msg(frame, stamp, frame_id, encoding=None):
-    import sys
-    if SCRIPTS not in sys.path:
-        sys.path.insert(0, SCRIPTS)
-    import rescue_ros_common
-    return rescue_ros_common.image_msg(frame, Header(stamp=stamp, frame_id=frame_id), encoding)
+    from rescue_vslam_ros.images import image_msg as make
+    return make(frame, Header(stamp=stamp, frame_id=frame_id), encoding)
 
 
 class Collector(object):

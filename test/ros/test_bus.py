@@ -24,9 +24,9 @@ from sensor_msgs.msg import Image  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 import ros_test_common as common  # noqa: E402
-from rescue_vslam.config import load_config  # noqa: E402
+from rescue_vslam.params.loader import load_config  # noqa: E402
 from rescue_vslam.msg import DetectionArray, RecommendationArray  # noqa: E402
-from rescue_vslam.sectors import grid_cell, sector_label  # noqa: E402
+from rescue_vslam.planning.sectors import grid_cell, sector_label  # noqa: E402
 
 FRAME_ID = "bus_camera"
 # Centroids of the four people in bus.jpg (810x1080) as YOLO11n finds them; other exports of

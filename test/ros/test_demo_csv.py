@@ -21,8 +21,8 @@ import cv2  # noqa: E402
 import rostest  # noqa: E402
 
 import ros_test_common as common  # noqa: E402
-from rescue_vslam.outputs import reference_indices  # noqa: E402
-from rescue_vslam.sectors import grid_cell, sector_label  # noqa: E402
+from rescue_vslam.io.outputs import reference_indices  # noqa: E402
+from rescue_vslam.planning.sectors import grid_cell, sector_label  # noqa: E402
 
 FRAMES = 40
 HEADER = "frame,rank,sector,cx,cy,confidence,score,path_len_cells,pixel_dist,target_row,target_col"

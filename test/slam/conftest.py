@@ -1,15 +1,11 @@
 """Shared fixtures: synthetic sequences rendered once per session, the KITTI data if present."""
 
 import os
-import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-import synthetic  # noqa: E402
-
-from slam_helpers import BLANK  # noqa: E402
+import synthetic
+from slam_helpers import BLANK
 
 
 @pytest.fixture(scope="session")

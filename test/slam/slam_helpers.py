@@ -1,13 +1,8 @@
 """Helpers for the SLAM tests (a uniquely named module, imported by the tests and conftest)."""
 
 import os
-import sys
 
 import numpy as np
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-import synthetic  # noqa: E402,F401
 
 KITTI = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data",
                                       "kitti06_0000_0050"))

@@ -12,8 +12,8 @@ import pytest
 from slam_helpers import KITTI
 from rescue_vslam.errors import InputError
 from rescue_vslam.slam.evaluation import read_tum
-from rescue_vslam.slam.export import read_ply_points
-from rescue_vslam.slam_cli import add_slam_parser, run_slam_command
+from rescue_vslam.io.slam_files import read_ply_points
+from rescue_vslam.app.slam_cli import add_slam_parser, run_slam_command
 
 import synthetic
 
@@ -118,7 +118,7 @@ def test_module_cli_exit_2_one_line(tmp_path):
                            "--calib", str(tmp_path / "none.txt"), "--out", str(tmp_path / "o")],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     if "invalid choice" in proc.stderr:
-        pytest.skip("rescue_vslam.cli has no slam sub-command yet")
+        pytest.skip("rescue_vslam.app.cli has no slam sub-command yet")
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "none.txt" in err[0]
@@ -128,7 +128,7 @@ def test_module_cli_exit_2_one_line(tmp_path):
 @pytest.fixture(scope="module")
 def kitti_runs():
     """The real KITTI 06 frames 0-50: synchronous, and twice threaded (the default)."""
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
 
     def run(threaded):
         return run_slam(os.path.join(KITTI, "image_l"), os.path.join(KITTI, "calib.txt"),

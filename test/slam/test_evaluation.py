@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.evaluation import associate, ate, read_tum, rpe
-from rescue_vslam.slam.export import ply_text, read_ply_points, tum_text
+from rescue_vslam.io.slam_files import ply_text, read_ply_points, tum_text
 from rescue_vslam.slam.geometry import (make_T, motion_per_frame, nearest_rotation,
                                         quaternion_to_rotation, rigid, rotation_to_quaternion,
                                         so3_exp, so3_log, umeyama)

@@ -3,7 +3,6 @@
 write read back as the transform says, and SLAM on a few of them stays far from failure."""
 
 import os
-import sys
 
 import cv2
 import numpy as np
@@ -14,12 +13,10 @@ from slam_helpers import KITTI
 import synthetic
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
+from bench import kitti_variants as kv
 
-import kitti_variants as kv  # noqa: E402
-
-from rescue_vslam.slam.camera import load_calibration  # noqa: E402
-from rescue_vslam.slam.evaluation import read_kitti_poses  # noqa: E402
+from rescue_vslam.slam.camera import load_calibration
+from rescue_vslam.slam.evaluation import read_kitti_poses
 
 W, H = 1226, 370
 K0 = kv.Intrinsics(707.0912, 707.0912, 601.8873, 183.1104)
@@ -126,7 +123,7 @@ def test_slam_on_held_out_variants_stays_far_from_failure(name, tmp_path):
     dither (three draws of one chaotic run, as bench/slam_sets.py runs them): a pose for >= 90 %
     of frames in every run, no run beyond 4x the 0.10 m target, and their mean within 2x (the
     benchmark reports the exact figures for all ten variants)."""
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     ates = []
     for seed in (0, 41, 42):
         paths = kv.make_variant(KITTI, name if seed == 0 else name + "+dither",
@@ -143,7 +140,7 @@ def test_slam_on_the_dithered_clip_is_accurate_on_average(tmp_path):
     """One run of the clean clip is one draw (0.038 m); with +-1 grey level of noise the ATE
     moves between runs (0.07-0.15 m measured): the mean of three seeds guards the typical
     accuracy, not a lucky draw."""
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     ates = []
     for seed in kv.DITHER_SEEDS[:3]:
         paths = kv.make_variant(KITTI, "dither", str(tmp_path / ("d%d" % seed)), seed=seed)
@@ -161,7 +158,7 @@ def test_slam_refuses_the_wrong_two_view_model_of_dither_seed_11(tmp_path):
     choice shows, the first two keyframes' motion against the ground truth's (77 deg off and
     8.9 m ATE with that check turned off), not through the rest of the run's ATE."""
     from rescue_vslam.slam.geometry import inv_T
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     paths = kv.make_variant(KITTI, "dither", str(tmp_path / "d11"), seed=11)
     summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"],
                        keep_system=True)
@@ -181,7 +178,7 @@ def test_slam_replaces_a_reference_frame_no_model_fits_any_more(tmp_path):
     (fundamental-matrix inliers 603 -> 46 by frame 12), and the initialiser kept frame 0 as its
     reference until it was 20 frames old: the map started at frame 25, a pose for 53 % of the
     frames. A new reference as soon as no model fits starts it at frame 14 (75 %)."""
-    from rescue_vslam.slam.runner import run_slam
+    from rescue_vslam.app.slam_mode import run_slam
     paths = kv.make_variant(KITTI, "dither", str(tmp_path / "d24"), seed=24)
     summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"])
     assert summary["pose_ratio"] >= 0.7

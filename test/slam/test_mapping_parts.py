@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
 from rescue_vslam.slam.geometry import skew
 from rescue_vslam.slam.local_mapping import BackgroundBa, search_for_triangulation
-from rescue_vslam.slam.runner import prefetched_frames
+from rescue_vslam.app.slam_mode import prefetched_frames
 from rescue_vslam.slam.timing import limit_blas_threads
 from slam_helpers import pose_from_rotvec
 
@@ -177,7 +177,7 @@ def test_blas_limited_when_openblas_is_loaded():
 def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
     """Points seen by 2 keyframes carry a (here simulated) depth error; with enough points seen
     by 3 or more, the refit follows those and lands nearer the true pose."""
-    from rescue_vslam.slam.params import load_params
+    from rescue_vslam.params.slam import load_params
     from rescue_vslam.slam.timing import StageTimers
     from rescue_vslam.slam.tracking import Tracker
     rng = np.random.default_rng(seed)

@@ -2,17 +2,14 @@
 
 import json
 import os
-import sys
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
-
-import kitti_variants as kv  # noqa: E402
-import slam_sets  # noqa: E402
+from bench import kitti_variants as kv
+from bench import slam_sets
 
 
 def test_the_runs_are_90_distinct_and_every_name_is_a_known_variant():

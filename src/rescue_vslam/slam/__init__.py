@@ -2,11 +2,11 @@
 
 One module per stage: :mod:`camera`, :mod:`features`, :mod:`initialisation`, :mod:`tracking`,
 :mod:`keyframes`, :mod:`local_mapping`, :mod:`bundle_adjustment`, :mod:`place_recognition`,
-:mod:`loop_closure`, :mod:`map`, :mod:`evaluation`, :mod:`export`, :mod:`plot`; :mod:`system`
-ties them together and :func:`run_slam` drives a whole sequence for the CLI.
+:mod:`loop_closure`, :mod:`map`, :mod:`evaluation`; :mod:`system` ties them together
+(:class:`SlamSystem`, the one facade the CLI and the nodes use). Driving a whole sequence
+and writing its files is the application's (:mod:`rescue_vslam.app.slam_mode`).
 """
 
-from .camera import PinholeCamera, load_calibration  # noqa: F401
-from .params import SlamParams, load_params  # noqa: F401
-from .system import SlamSystem, TrackingState  # noqa: F401
-from .runner import run_slam  # noqa: F401
+from rescue_vslam.slam.camera import PinholeCamera, load_calibration  # noqa: F401
+from rescue_vslam.params.slam import SlamParams, load_params  # noqa: F401
+from rescue_vslam.slam.system import SlamSystem, TrackingState  # noqa: F401

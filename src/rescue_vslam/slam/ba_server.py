@@ -4,14 +4,14 @@ kept out of the package's imports so runpy runs it cleanly."""
 import signal
 import sys
 
-from .ba_worker import _recv, _send
+from rescue_vslam.slam.ba_worker import _recv, _send
 
 
 def _serve() -> int:
     # Ctrl-C / roslaunch's SIGINT goes to the whole process group: the parent decides when the
     # worker stops (EOF or "quit"), so the worker ignores it instead of dying mid-request.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from .bundle_adjustment import local_ba_problem
+    from rescue_vslam.slam.bundle_adjustment import local_ba_problem
     import gtsam  # noqa: F401  (loaded before the first request)
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     while True:

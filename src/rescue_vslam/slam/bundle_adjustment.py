@@ -10,7 +10,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from .geometry import inv_T, make_T, nearest_rotation, rigid, so3_exp
+from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, rigid, so3_exp
 
 CHI2_2D = 5.991
 

@@ -7,7 +7,7 @@ from typing import Any, Dict, Optional, Tuple
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from rescue_vslam.errors import InputError
 
 
 class PinholeCamera:
@@ -122,7 +122,7 @@ def _matrix(data: Dict[str, Any], key: str, path: str, rows: int, cols: Optional
 
 
 def _load_camera_info(path: str) -> PinholeCamera:
-    from ..config import read_yaml_mapping
+    from rescue_vslam.params.loader import read_yaml_mapping
     data = read_yaml_mapping(path, "calibration")
     if "camera_matrix" not in data and "K" not in data:
         raise InputError("calibration %s: neither 'camera_matrix' nor 'K' (not a camera_info YAML)"

@@ -6,8 +6,8 @@ from typing import Dict, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from ..errors import InputError
-from .geometry import quaternion_to_rotation, rotation_angle_deg, umeyama
+from rescue_vslam.errors import InputError
+from rescue_vslam.slam.geometry import quaternion_to_rotation, rotation_angle_deg, umeyama
 
 
 class AteResult(NamedTuple):

@@ -6,7 +6,7 @@ vectorised Hamming distances."""
 import cv2
 import numpy as np
 
-from .camera import PinholeCamera
+from rescue_vslam.slam.camera import PinholeCamera
 
 _POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.uint8)
 

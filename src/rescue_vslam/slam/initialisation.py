@@ -7,9 +7,9 @@ from typing import List, NamedTuple, Optional, Tuple
 import cv2
 import numpy as np
 
-from .camera import PinholeCamera
-from .features import Frame, match_knn_ratio
-from .geometry import make_T, parallax_deg, rotation_angle_deg, triangulate
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import Frame, match_knn_ratio
+from rescue_vslam.slam.geometry import make_T, parallax_deg, rotation_angle_deg, triangulate
 
 
 FEW_MODEL_INLIERS = "too few inliers of any two-view model"

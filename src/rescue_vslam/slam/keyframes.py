@@ -7,9 +7,9 @@ from typing import Optional
 
 import numpy as np
 
-from .features import Frame
-from .geometry import camera_centre, rotation_angle_deg
-from .map import KeyFrame, Map
+from rescue_vslam.slam.features import Frame
+from rescue_vslam.slam.geometry import camera_centre, rotation_angle_deg
+from rescue_vslam.slam.map import KeyFrame, Map
 
 
 def median_depth(kf: KeyFrame, mp: Map) -> float:

@@ -10,12 +10,12 @@ from typing import Callable, List, Optional
 import cv2
 import numpy as np
 
-from .bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
-from .camera import PinholeCamera
-from .geometry import parallax_deg, skew, triangulate
-from .keyframes import median_depth
-from .map import KeyFrame, KeyFrameView, Map
-from .tracking import search_by_projection
+from rescue_vslam.slam.bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.geometry import parallax_deg, skew, triangulate
+from rescue_vslam.slam.keyframes import median_depth
+from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
+from rescue_vslam.slam.tracking import search_by_projection
 
 
 def search_for_triangulation(kf1, kf2, free1: np.ndarray, free2: np.ndarray, F: np.ndarray,

@@ -8,13 +8,13 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from .bundle_adjustment import optimise_pose_graph, sim3_matrix, sim3_parts
-from .camera import PinholeCamera
-from .features import match_knn_ratio
-from .geometry import inv_T, umeyama
-from .map import KeyFrame, KeyFrameView, Map
-from .place_recognition import KeyframeDatabase, Vocabulary
-from .tracking import search_by_projection
+from rescue_vslam.slam.bundle_adjustment import optimise_pose_graph, sim3_matrix, sim3_parts
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import match_knn_ratio
+from rescue_vslam.slam.geometry import inv_T, umeyama
+from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
+from rescue_vslam.slam.place_recognition import KeyframeDatabase, Vocabulary
+from rescue_vslam.slam.tracking import search_by_projection
 
 CHI2_LOOP = 9.21
 

@@ -6,8 +6,8 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .features import Frame
-from .geometry import camera_centre, inv_T
+from rescue_vslam.slam.features import Frame
+from rescue_vslam.slam.geometry import camera_centre, inv_T
 
 
 class KeyFrame:

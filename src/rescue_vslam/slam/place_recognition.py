@@ -10,7 +10,7 @@ from typing import Dict, Iterable, List, Optional, Tuple
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from rescue_vslam.errors import InputError
 
 DEFAULT_VOCABULARY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data",
                                   "orb_vocabulary.npz")  # for OpenCV's default 31-pixel patch
@@ -110,7 +110,7 @@ class Vocabulary:
                 shipped = sorted(p for p in range(2, 256) if os.path.isfile(shipped_vocabulary(p)))
                 raise InputError("config key 'orb_patch_size': no vocabulary is shipped for "
                                  "%d-pixel ORB patches (shipped: %s); train one with python "
-                                 "-m rescue_vslam.slam.train_vocabulary --patch-size %d and set "
+                                 "-m rescue_vslam.tools.train_vocabulary --patch-size %d and set "
                                  "'vocabulary'" % (patch_size, ", ".join(map(str, shipped)),
                                                    patch_size))
         if not os.path.isfile(path):
@@ -149,7 +149,7 @@ def check_vocabulary_patch(vocabulary: Vocabulary, patch_size: int) -> None:
     if vocabulary.patch_size != patch_size:
         raise InputError("config key 'orb_patch_size': %d, but the vocabulary was trained on "
                          "%d-pixel ORB patches (set 'vocabulary' to one trained with "
-                         "python -m rescue_vslam.slam.train_vocabulary --patch-size %d)"
+                         "python -m rescue_vslam.tools.train_vocabulary --patch-size %d)"
                          % (patch_size, vocabulary.patch_size, patch_size))
 
 

@@ -12,20 +12,20 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from .ba_worker import BaWorker
-from .bundle_adjustment import local_ba_problem, optimise_pose
-from .camera import PinholeCamera
-from .features import Frame, OrbExtractor
-from .geometry import inv_T, motion_per_frame
-from .initialisation import Initialiser
-from .keyframes import KeyframePolicy, median_depth
-from .local_mapping import BackgroundBa, LocalMapper
-from .loop_closure import LoopCloser
-from .map import KeyFrame, Map
-from .place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
+from rescue_vslam.slam.ba_worker import BaWorker
+from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import Frame, OrbExtractor
+from rescue_vslam.slam.geometry import inv_T, motion_per_frame
+from rescue_vslam.slam.initialisation import Initialiser
+from rescue_vslam.slam.keyframes import KeyframePolicy, median_depth
+from rescue_vslam.slam.local_mapping import BackgroundBa, LocalMapper
+from rescue_vslam.slam.loop_closure import LoopCloser
+from rescue_vslam.slam.map import KeyFrame, Map
+from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
                                 vocabulary_for)
-from .timing import StageTimers, limit_blas_threads
-from .tracking import Tracker, TrackingState
+from rescue_vslam.slam.timing import StageTimers, limit_blas_threads
+from rescue_vslam.slam.tracking import Tracker, TrackingState
 
 MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
 

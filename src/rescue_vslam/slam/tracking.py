@@ -9,11 +9,11 @@ from typing import List, Optional, Tuple
 import cv2
 import numpy as np
 
-from .bundle_adjustment import optimise_pose
-from .camera import PinholeCamera
-from .features import Frame, hamming, match_knn_ratio
-from .geometry import inv_T, rigid
-from .map import KeyFrame, Map
+from rescue_vslam.slam.bundle_adjustment import optimise_pose
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import Frame, hamming, match_knn_ratio
+from rescue_vslam.slam.geometry import inv_T, rigid
+from rescue_vslam.slam.map import KeyFrame, Map
 
 
 class TrackingState(enum.Enum):

@@ -7,7 +7,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ..outputs import atomic_write_bytes
+from rescue_vslam.io.outputs import atomic_write_bytes
 
 
 def plot_top_view(path: str, est_xyz: np.ndarray, gt_xyz: Optional[np.ndarray] = None,

@@ -6,7 +6,7 @@ Training images, none from the KITTI evaluation sequence: every 8th frame of Ope
 with GTSAM, matplotlib's and Ultralytics' sample images when present, and procedurally
 generated noise/blob textures.
 
-    python -m rescue_vslam.slam.train_vocabulary [--video PATH] [--out PATH] [--words K]
+    python -m rescue_vslam.tools.train_vocabulary [--video PATH] [--out PATH] [--words K]
         [--coarse C] [--patch-size P] [--edge-threshold E]
 
 The descriptors are taken with the ORB patch and border of ``config/slam.yaml`` unless given:
@@ -24,8 +24,8 @@ from typing import List
 import cv2
 import numpy as np
 
-from .params import load_params
-from .place_recognition import idf_over, shipped_vocabulary, train_vocabulary
+from rescue_vslam.params.slam import load_params
+from rescue_vslam.slam.place_recognition import idf_over, shipped_vocabulary, train_vocabulary
 
 
 def _orb_descriptors(img: np.ndarray, orb) -> np.ndarray:

@@ -3,8 +3,9 @@
 import math
 from typing import Any, Callable, Dict, Mapping, Optional
 
-from ..config import check_optional_path, merge_config_layers, package_file
-from ..errors import InputError
+from rescue_vslam.params.loader import check_optional_path, merge_config_layers
+from rescue_vslam.paths import package_file
+from rescue_vslam.errors import InputError
 
 DEFAULT_SLAM_CONFIG = package_file("config", "slam.yaml")
 

@@ -11,7 +11,7 @@ from typing import Iterable, List, Optional, Sequence
 import cv2
 import numpy as np
 
-from .errors import InputError
+from rescue_vslam.errors import InputError
 
 CSV_HEADER = ["frame", "rank", "sector", "cx", "cy", "confidence", "score", "path_len_cells",
               "pixel_dist", "target_row", "target_col"]
@@ -169,8 +169,8 @@ def reference_folder(out_dir: str, frame_index: int) -> str:
 def write_frame_artefacts(folder: str, frame_bgr: np.ndarray, result, grid_rows: int = 3,
                           grid_cols: int = 3, frame_index: Optional[int] = None) -> List[str]:
     """The four PNGs of one frame (sector map, navigation map, heatmap, surface) in ``folder``."""
-    from .drawing import draw_navigation_overlay, draw_sector_overlay
-    from .plots import save_cost_heatmap, save_cost_surface
+    from rescue_vslam.viz.overlays import draw_navigation_overlay, draw_sector_overlay
+    from rescue_vslam.viz.cost_plots import save_cost_heatmap, save_cost_surface
     ensure_dir(folder)
     paths = [os.path.join(folder, name) for name in REFERENCE_FILES]
     atomic_write_image(paths[0], draw_sector_overlay(frame_bgr, result, grid_rows, grid_cols))

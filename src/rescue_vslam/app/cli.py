@@ -8,8 +8,8 @@ import os
 import sys
 from typing import List, Optional
 
-from .config import load_config
-from .errors import InputError
+from rescue_vslam.params.loader import load_config
+from rescue_vslam.errors import InputError
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -42,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="always show the progress bar (default: when stderr is a terminal)")
     video.add_argument("--no-progress", dest="progress", action="store_false")
     try:
-        from .slam_cli import add_slam_parser
+        from rescue_vslam.app.slam_cli import add_slam_parser
     except ImportError:
         add_slam_parser = None
     if add_slam_parser is not None:
@@ -62,9 +62,9 @@ def run(argv: Optional[List[str]] = None) -> int:
         parser.print_help()
         return 2
     if args.mode == "slam":
-        from .slam_cli import run_slam_command
+        from rescue_vslam.app.slam_cli import run_slam_command
         return run_slam_command(args)
-    from . import modes
+    from rescue_vslam.app import modes
     config = _load(args)
     out = args.out or os.path.join("out", args.mode)
     if args.mode == "image":

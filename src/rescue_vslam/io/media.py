@@ -6,7 +6,7 @@ from typing import Iterator, List, Optional
 import cv2
 import numpy as np
 
-from .errors import InputError
+from rescue_vslam.errors import InputError
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm", ".webp")
 

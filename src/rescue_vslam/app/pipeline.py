@@ -10,12 +10,12 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import Config
-from .detection import Detection, Detector
-from .occupancy import build_occupancy
-from .planning import Cell, astar, cost_field, path_cost, reachable_cells
-from .recommendation import rank_by_score, recommendation_scores
-from .sectors import grid_cell, sector_label
+from rescue_vslam.params.loader import Config
+from rescue_vslam.detection.detector import Detection, Detector
+from rescue_vslam.planning.occupancy import build_occupancy
+from rescue_vslam.planning.astar import Cell, astar, cost_field, path_cost, reachable_cells
+from rescue_vslam.planning.recommendation import rank_by_score, recommendation_scores
+from rescue_vslam.planning.sectors import grid_cell, sector_label
 
 
 @dataclass

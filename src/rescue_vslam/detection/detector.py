@@ -10,8 +10,8 @@ from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from .config import PACKAGE_ROOT
-from .errors import InputError
+from rescue_vslam.paths import PACKAGE_ROOT
+from rescue_vslam.errors import InputError
 
 MODEL_ENV = "RESCUE_VSLAM_MODEL"
 DEFAULT_MODEL_CANDIDATES = (

@@ -6,8 +6,8 @@ from typing import Optional, Tuple
 import cv2
 import numpy as np
 
-from .occupancy import cell_bounds
-from .sectors import cell_label
+from rescue_vslam.planning.occupancy import cell_bounds
+from rescue_vslam.planning.sectors import cell_label
 
 Colour = Tuple[int, int, int]
 GRID_COLOUR = (255, 255, 255)

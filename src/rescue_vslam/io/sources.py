@@ -7,7 +7,7 @@ from typing import Iterator, Optional, Tuple
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from rescue_vslam.errors import InputError
 
 IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
 

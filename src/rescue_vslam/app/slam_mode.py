@@ -9,16 +9,16 @@ from typing import Any, Dict, Iterator, Mapping, Optional, Tuple
 
 import numpy as np
 
-from ..errors import InputError
-from .camera import load_calibration, scale_for_size
-from .features import Frame
-from .evaluation import ate, evaluate_against_kitti, read_kitti_poses
-from .export import atomic_write, ply_text, tum_text
-from .params import load_params
-from .place_recognition import vocabulary_for
-from .plot import plot_top_view
-from .sources import FrameSource
-from .system import SlamSystem
+from rescue_vslam.errors import InputError
+from rescue_vslam.slam.camera import load_calibration, scale_for_size
+from rescue_vslam.slam.features import Frame
+from rescue_vslam.slam.evaluation import ate, evaluate_against_kitti, read_kitti_poses
+from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
+from rescue_vslam.params.slam import load_params
+from rescue_vslam.slam.place_recognition import vocabulary_for
+from rescue_vslam.viz.trajectory_plot import plot_top_view
+from rescue_vslam.io.sources import FrameSource
+from rescue_vslam.slam.system import SlamSystem
 
 
 def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",

@@ -7,14 +7,14 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from .config import Config
-from .drawing import draw_navigation_overlay, draw_sector_overlay, side_by_side
-from .media import VideoSource, read_image, read_mask
-from .outputs import (AnnotatedVideo, RecommendationCsv, ensure_dir, reference_folder,
+from rescue_vslam.params.loader import Config
+from rescue_vslam.viz.overlays import draw_navigation_overlay, draw_sector_overlay, side_by_side
+from rescue_vslam.io.media import VideoSource, read_image, read_mask
+from rescue_vslam.io.outputs import (AnnotatedVideo, RecommendationCsv, ensure_dir, reference_folder,
                       reference_indices, write_frame_artefacts, write_recommendations_csv,
                       write_reference_frame)
-from .pipeline import FrameResult, Pipeline
-from .sectors import cell_label
+from rescue_vslam.app.pipeline import FrameResult, Pipeline
+from rescue_vslam.planning.sectors import cell_label
 
 
 def warn(message: str) -> None:

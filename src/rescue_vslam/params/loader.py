@@ -7,22 +7,8 @@ from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Tuple
 
 import yaml
 
-from .errors import InputError
-
-PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
-_MODULE_DIR = os.path.dirname(os.path.realpath(__file__))
-
-
-def package_file(*parts: str) -> str:
-    """A file of the package's share folder: the source checkout's (devel space, plain pytest),
-    else a catkin install's <prefix>/share/rescue_vslam/ (the library then lives in
-    <prefix>/lib/python3/dist-packages/rescue_vslam/)."""
-    source = os.path.join(PACKAGE_ROOT, *parts)
-    installed = os.path.join(_MODULE_DIR, "..", "..", "..", "..", "share", "rescue_vslam", *parts)
-    if not os.path.exists(source) and os.path.exists(installed):
-        return os.path.normpath(installed)
-    return source
-
+from rescue_vslam.errors import InputError
+from rescue_vslam.paths import package_file
 
 DEFAULT_CONFIG_PATH = package_file("config", "rescue.yaml")
 

@@ -52,7 +52,7 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_slam_command(args: argparse.Namespace) -> int:
-    from .slam.runner import run_slam, summary_line
+    from rescue_vslam.app.slam_mode import run_slam, summary_line
     overrides = {}  # type: Dict[str, Any]
     if getattr(args, "no_loop_closure", False):
         overrides["loop_closure"] = False
@@ -65,9 +65,9 @@ def run_slam_command(args: argparse.Namespace) -> int:
 
 
 def main(argv=None) -> int:
-    """Stand-alone entry (``python -m rescue_vslam.slam_cli …``) for when cli.py is absent."""
+    """Stand-alone entry (``python -m rescue_vslam.app.slam_cli …``) for when cli.py is absent."""
     import sys
-    from .errors import InputError
+    from rescue_vslam.errors import InputError
     parser = argparse.ArgumentParser(prog="rescue")
     sub = parser.add_subparsers(dest="command", required=True)
     add_slam_parser(sub)

@@ -4,8 +4,8 @@ from typing import Iterable, Tuple
 
 import numpy as np
 
-from ..outputs import atomic_write_bytes
-from .geometry import rotation_to_quaternion
+from rescue_vslam.io.outputs import atomic_write_bytes
+from rescue_vslam.slam.geometry import rotation_to_quaternion
 
 
 def atomic_write(path: str, text: str) -> None:

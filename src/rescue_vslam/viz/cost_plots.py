@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
 
-from .outputs import atomic_write_bytes
+from rescue_vslam.io.outputs import atomic_write_bytes
 
 UNREACHABLE_COLOUR = "#b0b0b0"
 

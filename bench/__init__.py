@@ -1,0 +1,1 @@
+"""Benchmarks of rescue_vslam (``./rescue bench`` runs ``python -m bench.run``)."""

@@ -1,0 +1,1 @@
+"""The application: the command line (``python -m rescue_vslam``) and its modes."""

@@ -1,0 +1,1 @@
+"""Frames in (image folders, videos, devices) and the files a run writes."""

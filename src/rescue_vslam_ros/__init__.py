@@ -1,0 +1,12 @@
+"""The ROS layer of rescue_vslam: what the nodes in ``scripts/`` share. Translation only: every
+algorithm lives in the ROS-free library ``rescue_vslam``; this package knows messages, the
+library does not.
+
+- :mod:`params` — node parameters (config/ros.yaml defaults, private ROS params, the library's
+  keys), every bad value an InputError naming the parameter;
+- :mod:`node` — node scaffolding: fatal errors, exit status 2 on bad input;
+- :mod:`images` — sensor_msgs/Image <-> numpy;
+- :mod:`conversions` — detections and recommendations <-> messages;
+- :mod:`grids` — the image-plane grids as OccupancyGrid, Path and markers;
+- :mod:`stamps` — pairing messages of several topics by the image's stamp.
+"""
