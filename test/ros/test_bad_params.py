@@ -9,11 +9,9 @@ import threading
 import time
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-
-import rospy  # noqa: E402
-import rostest  # noqa: E402
-from rosgraph_msgs.msg import Log  # noqa: E402
+import rospy
+import rostest
+from rosgraph_msgs.msg import Log
 
 SCRIPTS = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.realpath(__file__)))), "scripts")

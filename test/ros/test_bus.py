@@ -13,20 +13,18 @@ import threading
 import time
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import cv2
+import numpy as np
+import rospy
+import rostest
+from nav_msgs.msg import OccupancyGrid, Path
+from sensor_msgs.msg import Image
+from visualization_msgs.msg import Marker, MarkerArray
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-import rospy  # noqa: E402
-import rostest  # noqa: E402
-from nav_msgs.msg import OccupancyGrid, Path  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
-
-import ros_test_common as common  # noqa: E402
-from rescue_vslam.params.loader import load_config  # noqa: E402
-from rescue_vslam.msg import DetectionArray, RecommendationArray  # noqa: E402
-from rescue_vslam.planning.sectors import grid_cell, sector_label  # noqa: E402
+import ros_test_common as common
+from rescue_vslam.params.loader import load_config
+from rescue_vslam.msg import DetectionArray, RecommendationArray
+from rescue_vslam.planning.sectors import grid_cell, sector_label
 
 FRAME_ID = "bus_camera"
 # Centroids of the four people in bus.jpg (810x1080) as YOLO11n finds them; other exports of

@@ -4,20 +4,17 @@ frames in sorted order as bgr8 with camera_info from the YAML, rising stamps, th
 frame count params, looping past the end, and ending the node when the folder ends."""
 
 import os
-import sys
 import time
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import cv2
+import numpy as np
+import rosnode
+import rospy
+import rostest
+from sensor_msgs.msg import CameraInfo, Image
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-import rosnode  # noqa: E402
-import rospy  # noqa: E402
-import rostest  # noqa: E402
-from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
-
-import ros_test_common as common  # noqa: E402
+import ros_test_common as common
 
 FOLDER = os.path.join(common.SHARED_DATA, "kitti06_0000_0050", "image_l")
 

@@ -11,18 +11,15 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
 import tempfile
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import cv2
+import rostest
 
-import cv2  # noqa: E402
-import rostest  # noqa: E402
-
-import ros_test_common as common  # noqa: E402
-from rescue_vslam.io.outputs import reference_indices  # noqa: E402
-from rescue_vslam.planning.sectors import grid_cell, sector_label  # noqa: E402
+import ros_test_common as common
+from rescue_vslam.io.outputs import reference_indices
+from rescue_vslam.planning.sectors import grid_cell, sector_label
 
 FRAMES = 40
 HEADER = "frame,rank,sector,cx,cy,confidence,score,path_len_cells,pixel_dist,target_row,target_col"

@@ -3,22 +3,18 @@
 every node (SLAM, detector, planner, recorder) must still be alive and answer the frames sent
 after the pause."""
 
-import os
-import sys
 import time
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import cv2
+import rosnode
+import rospy
+import rostest
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header, UInt32
 
-import cv2  # noqa: E402
-import rosnode  # noqa: E402
-import rospy  # noqa: E402
-import rostest  # noqa: E402
-from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
-from std_msgs.msg import Header, UInt32  # noqa: E402
-
-import ros_test_common as common  # noqa: E402
-from rescue_vslam.msg import DetectionArray, RecommendationArray, SlamStatus  # noqa: E402
+import ros_test_common as common
+from rescue_vslam.msg import DetectionArray, RecommendationArray, SlamStatus
 
 NODES = ["/slam_node", "/detector_node", "/planner_node", "/recorder_node"]
 RATE_HZ = 5.0

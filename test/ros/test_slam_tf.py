@@ -4,23 +4,19 @@ the tf map -> camera_optical (present, and moving forward with the car), slam/po
 slam/map_points and slam/status."""
 
 import math
-import os
-import sys
 import time
 import unittest
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+import rospy
+import rostest
+import tf2_ros
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from sensor_msgs import point_cloud2
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
-import rospy  # noqa: E402
-import rostest  # noqa: E402
-import tf2_ros  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
-from nav_msgs.msg import Path  # noqa: E402
-from sensor_msgs import point_cloud2  # noqa: E402
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2  # noqa: E402
-
-import ros_test_common as common  # noqa: E402
-from rescue_vslam.msg import SlamStatus  # noqa: E402
+import ros_test_common as common
+from rescue_vslam.msg import SlamStatus
 
 CAMERA_FRAME = "camera_optical"
 
