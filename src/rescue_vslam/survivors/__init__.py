@@ -1,0 +1,10 @@
+"""Survivors on the map, in metres (DESIGN §6), ROS-free: the ground plane from the SLAM map
+points and the metric scale it gives (:mod:`.ground`), a person's foot point in the world
+(:mod:`.placement`), sightings associated into survivors across frames and loop closures
+(:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only
+to undistort pixels when distortion coefficients are given)."""
+
+from rescue_vslam.survivors.ground import (GroundPlane, camera_height, down_axis,
+                                           fit_ground_plane, metric_scale)
+
+__all__ = ["GroundPlane", "camera_height", "down_axis", "fit_ground_plane", "metric_scale"]

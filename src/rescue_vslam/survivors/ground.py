@@ -1,0 +1,226 @@
+"""The ground plane from the SLAM map points, the cameras' height above it and the metric
+scale that height gives (DESIGN §6).
+
+Conventions: camera-to-world poses ``T_wc`` (4x4); a camera's "down" is the +y axis of its
+rotation (x right, y down, z forward); lengths are in map units (metres once metric).
+
+The plane is ``normal . x + offset = 0`` with ``normal`` a unit vector pointing up (towards the
+cameras): ``normal . x + offset`` is the signed height of ``x`` above the ground.
+"""
+
+import math
+from typing import Optional, Union
+
+import numpy as np
+
+SeedLike = Union[None, int, np.random.Generator]
+
+
+class GroundPlane:
+    """A fitted ground plane: unit ``normal`` (up), ``offset``, and its support: ``inliers``
+    (the number of map points on it) and ``inlier_ratio`` (inliers / the points below the
+    cameras that were candidates)."""
+
+    __slots__ = ("normal", "offset", "inliers", "inlier_ratio")
+
+    def __init__(self, normal: np.ndarray, offset: float, inliers: int = 0,
+                 inlier_ratio: float = 0.0) -> None:
+        n = np.asarray(normal, dtype=np.float64).reshape(3)
+        norm = float(np.linalg.norm(n))
+        if not norm > 0:
+            raise ValueError("ground plane normal must be non-zero")
+        self.normal = n / norm
+        self.offset = float(offset) / norm
+        self.inliers = int(inliers)
+        self.inlier_ratio = float(inlier_ratio)
+
+    def height(self, points: np.ndarray) -> np.ndarray:
+        """Signed height above the plane of a point (3,) -> float, or of points (N, 3) -> (N,)."""
+        p = np.asarray(points, dtype=np.float64)
+        h = p @ self.normal + self.offset
+        return float(h) if p.ndim == 1 else h
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Points dropped orthogonally onto the plane (same shape as given)."""
+        p = np.asarray(points, dtype=np.float64)
+        h = p @ self.normal + self.offset
+        return p - np.multiply.outer(h, self.normal)
+
+    def scaled(self, factor: float) -> "GroundPlane":
+        """The same plane after the map was scaled by ``factor`` about the world origin."""
+        return GroundPlane(self.normal, self.offset * float(factor), self.inliers,
+                           self.inlier_ratio)
+
+    def __repr__(self) -> str:
+        return ("GroundPlane(normal=[%.4f, %.4f, %.4f], offset=%.4f, inliers=%d, ratio=%.2f)"
+                % (self.normal[0], self.normal[1], self.normal[2], self.offset, self.inliers,
+                   self.inlier_ratio))
+
+
+def _rng(seed: SeedLike) -> np.random.Generator:
+    if isinstance(seed, np.random.Generator):
+        return seed
+    return np.random.default_rng(0 if seed is None else seed)
+
+
+def _poses(poses_wc) -> np.ndarray:
+    T = np.asarray(poses_wc, dtype=np.float64)
+    if T.ndim == 2:
+        T = T[None]
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise ValueError("poses must be camera-to-world 4x4 matrices, got shape %r"
+                         % (T.shape,))
+    return T
+
+
+def down_axis(poses_wc) -> np.ndarray:
+    """The cameras' average "down" (+y of the camera-to-world rotations), a unit vector."""
+    T = _poses(poses_wc)
+    down = T[:, :3, 1].sum(axis=0)
+    norm = float(np.linalg.norm(down))
+    if not norm > 0:
+        raise ValueError("the cameras' down axes cancel out")
+    return down / norm
+
+
+def camera_height(plane: GroundPlane, centre: np.ndarray) -> float:
+    """The height of a camera centre (3,) above the plane (negative below it)."""
+    return float(plane.height(np.asarray(centre, dtype=np.float64).reshape(3)))
+
+
+def metric_scale(plane: GroundPlane, camera_centres: np.ndarray,
+                 camera_height_m: float) -> float:
+    """The factor that, applied to the map, makes the cameras' median height above ``plane``
+    equal ``camera_height_m``. Raises ValueError when the cameras are not above the plane."""
+    c = np.asarray(camera_centres, dtype=np.float64).reshape(-1, 3)
+    if len(c) == 0:
+        raise ValueError("metric_scale needs at least one camera centre")
+    h = float(np.median(plane.height(c)))
+    if not h > 0:
+        raise ValueError("the cameras are not above the ground plane (median height %g)" % h)
+    return float(camera_height_m) / h
+
+
+def _fit_lsq(points: np.ndarray, up: np.ndarray):
+    """Least-squares plane (total least squares) through points, normal oriented along up."""
+    centroid = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centroid, full_matrices=False)
+    n = vt[-1]
+    if n @ up < 0:
+        n = -n
+    return n, -float(n @ centroid)
+
+
+def _nearest_centres(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    if len(centres) == 1:
+        return np.repeat(centres, len(points), axis=0)
+    from scipy.spatial import cKDTree
+    _, idx = cKDTree(centres).query(points)
+    return centres[idx]
+
+
+def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
+                     iterations: int = 200, threshold: Optional[float] = None,
+                     threshold_rel: float = 0.03, margin: Optional[float] = None,
+                     margin_rel: float = 0.25, max_tilt_deg: float = 25.0,
+                     min_inliers: int = 20, min_inlier_ratio: float = 0.2,
+                     max_below_ratio: float = 0.2, max_points: int = 3000
+                     ) -> Optional[GroundPlane]:
+    """The ground plane of a map, or None when there is not enough support.
+
+    ``points`` (N, 3) map points and ``poses_wc`` (M, 4, 4) camera-to-world poses (keyframes),
+    both in map units. Only points below the cameras are candidates: more than ``margin``
+    below the nearest camera centre along the cameras' average down axis. The map's length
+    unit ``s`` is the 80th percentile of those points' depth below their camera (about the
+    camera height where the floor is seen); ``threshold`` (inlier distance) and ``margin``
+    default to ``threshold_rel * s`` and ``margin_rel * s``.
+
+    RANSAC over triples (``iterations`` of them, drawn from ``rng``: a Generator, a seed, or
+    None for seed 0) keeps planes within ``max_tilt_deg`` of the down axis and scores each by
+    its inliers minus the candidates below it (nothing stands under the floor, so a table top
+    or a strip across walls loses to the floor), then refits by least squares on the inliers.
+    The plane is rejected (None) when it has fewer than ``min_inliers`` inliers, an inlier
+    ratio under ``min_inlier_ratio``, more than ``max_below_ratio`` of the candidates below
+    it, a tilt over ``max_tilt_deg`` or the cameras not above it.
+    """
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    P = P[np.all(np.isfinite(P), axis=1)]
+    T = _poses(poses_wc)
+    if len(P) < 3 or len(T) == 0:
+        return None
+    down = down_axis(T)
+    up = -down
+    centres = T[:, :3, 3]
+    depth = np.einsum("ij,j->i", P - _nearest_centres(P, centres), down)
+    below = depth > 0
+    if np.count_nonzero(below) < 3:
+        return None
+    s = float(np.percentile(depth[below], 80))
+    thr = float(threshold) if threshold is not None else threshold_rel * s
+    mar = float(margin) if margin is not None else margin_rel * s
+    cand = P[depth > mar]
+    n_cand = len(cand)
+    if n_cand < max(3, min_inliers):
+        return None
+    gen = _rng(rng)
+    sub = cand if n_cand <= max_points else cand[gen.choice(n_cand, max_points, replace=False)]
+
+    # RANSAC hypotheses, all at once.
+    tri = sub[gen.integers(0, len(sub), size=(int(iterations), 3))]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norms = np.linalg.norm(normals, axis=1)
+    ok = norms > 1e-12 * s * s
+    normals = normals[ok] / norms[ok, None]
+    normals[normals @ up < 0] *= -1
+    cos_tilt = math.cos(math.radians(max_tilt_deg))
+    keep = normals @ up >= cos_tilt
+    normals = normals[keep]
+    if len(normals) == 0:
+        return None
+    offsets = -np.einsum("ij,ij->i", normals, tri[ok][keep][:, 0])
+    best_score, best = -np.inf, None
+    chunk = max(1, 2000000 // max(1, len(sub)))
+    for start in range(0, len(normals), chunk):
+        r = sub @ normals[start:start + chunk].T + offsets[start:start + chunk]
+        score = (np.count_nonzero(np.abs(r) < thr, axis=0)
+                 - np.count_nonzero(r < -thr, axis=0))
+        i = int(np.argmax(score))
+        if score[i] > best_score:
+            best_score, best = score[i], start + i
+    n, d = normals[best], float(offsets[best])
+
+    # Least-squares refit on the inliers (a few rounds: the inlier set settles).
+    inl = np.abs(cand @ n + d) < thr
+    for _ in range(3):
+        if np.count_nonzero(inl) < 3:
+            return None
+        n, d = _fit_lsq(cand[inl], up)
+        new = np.abs(cand @ n + d) < thr
+        if np.array_equal(new, inl):
+            break
+        inl = new
+    r = cand @ n + d
+    inl = np.abs(r) < thr
+    n_inl = int(np.count_nonzero(inl))
+    ratio = n_inl / float(n_cand)
+    if n_inl < min_inliers or ratio < min_inlier_ratio:
+        return None
+    if np.count_nonzero(r < -thr) > max_below_ratio * n_cand:
+        return None
+    if n @ up < cos_tilt:
+        return None
+    if not np.median(centres @ n + d) > 0:
+        return None
+    return GroundPlane(n, d, n_inl, ratio)
+
+
+def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle between two directions, in degrees."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    c = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.degrees(math.acos(min(1.0, max(-1.0, c))))
+
+
+__all__ = ["GroundPlane", "down_axis", "camera_height", "metric_scale", "fit_ground_plane",
+           "angle_deg"]
