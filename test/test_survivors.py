@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.survivors import (GroundPlane, camera_height, down_axis, fit_ground_plane,
-                                    metric_scale)
+from rescue_vslam.survivors import (GroundPlane, ScaleKeeper, camera_height, down_axis,
+                                    fit_ground_plane, metric_scale)
 from rescue_vslam.survivors.ground import angle_deg
 
 SETTINGS = dict(max_examples=25, deadline=None)
@@ -199,5 +199,50 @@ def test_ground_plane_helpers():
     assert plane.scaled(2).height(np.array([0, 0, 0])) == pytest.approx(2.0)
     with pytest.raises(ValueError):
         GroundPlane([0, 0, 0], 1)
+
+
+# -- ScaleKeeper -----------------------------------------------------------------------------
+def metric_snapshot(rng, h_m, noise=0.01):
+    points, poses, _ = room_scene(rng, h_m, n_floor=300, noise=noise * h_m)
+    return points, poses
+
+
+def scaled_snapshot(points, poses, factor):
+    poses = poses.copy()
+    poses[:, :3, 3] *= factor
+    return points * factor, poses
+
+
+def test_scale_keeper_follows_drift_and_rejects_a_wild_estimate():
+    rng = np.random.default_rng(11)
+    h_m = 1.65
+    keeper = ScaleKeeper(h_m, window=5, max_step=0.05, rng=0)
+    applied = 1.0                             # the map as the SLAM keeps it = raw x applied
+    errors, corrections = [], []
+    for k in range(60):
+        raw_per_metre = 0.4 * (1 + 0.004 * k)  # monocular drift: 24 % over the run
+        points, poses = metric_snapshot(rng, h_m)
+        factor = raw_per_metre * applied
+        if k == 40:
+            factor *= 3.0                      # one wild estimate (a bad plane / bad map)
+        c = keeper.update(*scaled_snapshot(points, poses, factor))
+        corrections.append(c)
+        applied *= c
+        errors.append(applied * raw_per_metre - 1.0)   # 0: the map is metric
+    assert keeper.initialised
+    assert abs(corrections[2] - 1 / 0.4) < 0.1 / 0.4           # the unbounded first one
+    assert all(1 / 1.05 - 1e-12 <= c <= 1.05 + 1e-12 for c in corrections[3:])
+    assert max(abs(e) for e in errors[5:]) < 0.02
+    assert keeper.scale == pytest.approx(applied)
+
+
+def test_scale_keeper_without_plane_changes_nothing():
+    rng = np.random.default_rng(2)
+    keeper = ScaleKeeper(1.0)
+    points, poses, _ = room_scene(rng, 1.0, walls_only=True)
+    assert keeper.update(points, poses) == 1.0 and keeper.last_plane is None
+    assert keeper.scale == 1.0 and not keeper.initialised
+    with pytest.raises(ValueError):
+        ScaleKeeper(0.0)
 
 

@@ -4,7 +4,8 @@ points and the metric scale it gives (:mod:`.ground`), a person's foot point in 
 (:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only
 to undistort pixels when distortion coefficients are given)."""
 
-from rescue_vslam.survivors.ground import (GroundPlane, camera_height, down_axis,
-                                           fit_ground_plane, metric_scale)
+from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, camera_height,
+                                           down_axis, fit_ground_plane, metric_scale)
 
-__all__ = ["GroundPlane", "camera_height", "down_axis", "fit_ground_plane", "metric_scale"]
+__all__ = ["GroundPlane", "ScaleKeeper", "camera_height", "down_axis", "fit_ground_plane",
+           "metric_scale"]

@@ -1,5 +1,6 @@
 """The ground plane from the SLAM map points, the cameras' height above it and the metric
-scale that height gives (DESIGN §6).
+scale that height gives (DESIGN §6), and :class:`ScaleKeeper`, which keeps that scale as a
+run goes on so that monocular scale drift is corrected, not only at the start.
 
 Conventions: camera-to-world poses ``T_wc`` (4x4); a camera's "down" is the +y axis of its
 rotation (x right, y down, z forward); lengths are in map units (metres once metric).
@@ -9,7 +10,7 @@ cameras): ``normal . x + offset`` is the signed height of ``x`` above the ground
 """
 
 import math
-from typing import Optional, Union
+from typing import List, Optional, Union
 
 import numpy as np
 
@@ -214,6 +215,82 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
     return GroundPlane(n, d, n_inl, ratio)
 
 
+class ScaleKeeper:
+    """Keeps the map metric as keyframes come: each :meth:`update` with a snapshot of the map
+    (points and camera poses, in the current map units) re-fits the ground plane and returns
+    the scale correction to apply to the map now (1.0 for none).
+
+    The caller applies every correction it is given (scales the map, the poses and anything
+    placed in it, about any fixed point) before the next update; :attr:`scale` is the product
+    of all corrections so far (map units at the start -> metres).
+
+    Robustness: each snapshot gives an absolute estimate (correction needed x corrections
+    applied so far); the target is the median of the last ``window`` estimates; the first
+    correction comes once ``min_estimates`` estimates are in and is not bounded (the initial
+    map scale is arbitrary); later ones are bounded to ``1 +- max_step`` per update, and
+    changes under ``deadband`` are not applied. A snapshot without a plane changes nothing.
+
+    For drift, the snapshot should be the recent part of the map (the points the latest
+    keyframes see and those keyframes' poses): the whole map gives the run's average scale.
+    """
+
+    def __init__(self, camera_height_m: float, window: int = 5, min_estimates: int = 3,
+                 max_step: float = 0.05, deadband: float = 0.002, rng: SeedLike = None,
+                 **fit_kwargs) -> None:
+        if not camera_height_m > 0:
+            raise ValueError("camera_height_m must be > 0, got %r" % (camera_height_m,))
+        if window < 1 or min_estimates < 1 or not max_step > 0:
+            raise ValueError("ScaleKeeper: window and min_estimates >= 1, max_step > 0")
+        self.camera_height_m = float(camera_height_m)
+        self.window = int(window)
+        self.min_estimates = int(min(min_estimates, window))
+        self.max_step = float(max_step)
+        self.deadband = float(deadband)
+        self._rng = _rng(rng)
+        self._fit_kwargs = fit_kwargs
+        self._estimates: List[float] = []
+        self.scale = 1.0
+        self.initialised = False
+        self.last_plane = None  # type: Optional[GroundPlane]
+        self.last_estimate = None  # type: Optional[float]
+
+    def estimate(self, points: np.ndarray, poses_wc) -> Optional[float]:
+        """The correction this snapshot alone asks for (None without a plane); no state."""
+        plane = fit_ground_plane(points, poses_wc, rng=self._rng, **self._fit_kwargs)
+        self.last_plane = plane
+        if plane is None:
+            return None
+        try:
+            return metric_scale(plane, _poses(poses_wc)[:, :3, 3], self.camera_height_m)
+        except ValueError:
+            return None
+
+    def update(self, points: np.ndarray, poses_wc) -> float:
+        """Feed one snapshot; returns the correction factor to apply to the map now."""
+        factor = self.estimate(points, poses_wc)
+        self.last_estimate = factor
+        if factor is None or not np.isfinite(factor) or factor <= 0:
+            return 1.0
+        self._estimates.append(factor * self.scale)
+        del self._estimates[:-self.window]
+        if len(self._estimates) < self.min_estimates:
+            return 1.0
+        target = float(np.median(self._estimates))
+        correction = target / self.scale
+        if self.initialised:
+            if abs(correction - 1.0) < self.deadband:
+                return 1.0
+            correction = min(max(correction, 1.0 / (1.0 + self.max_step)), 1.0 + self.max_step)
+        self.initialised = True
+        self.scale *= correction
+        return correction
+
+    @property
+    def target(self) -> Optional[float]:
+        """The current smoothed absolute scale (None before the first estimate)."""
+        return float(np.median(self._estimates)) if self._estimates else None
+
+
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     """The angle between two directions, in degrees."""
     a = np.asarray(a, dtype=np.float64)
@@ -223,4 +300,4 @@ def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 
 __all__ = ["GroundPlane", "down_axis", "camera_height", "metric_scale", "fit_ground_plane",
-           "angle_deg"]
+           "ScaleKeeper", "angle_deg"]
