@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.survivors import (GroundPlane, ScaleKeeper, camera_height, down_axis,
-                                    fit_ground_plane, metric_scale)
+from rescue_vslam.survivors import (GROUND, MAP_POINTS, GroundPlane, ScaleKeeper, camera_height,
+                                    down_axis, feet_visible, fit_ground_plane, ground_point,
+                                    metric_scale, place_person)
 from rescue_vslam.survivors.ground import angle_deg
 
 SETTINGS = dict(max_examples=25, deadline=None)
@@ -244,5 +245,177 @@ def test_scale_keeper_without_plane_changes_nothing():
     assert keeper.scale == 1.0 and not keeper.initialised
     with pytest.raises(ValueError):
         ScaleKeeper(0.0)
+
+
+# -- placement -------------------------------------------------------------------------------
+K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+SIZE = (640, 480)
+
+
+def project(K, T_wc, p):
+    pc = T_wc[:3, :3].T @ (np.asarray(p) - T_wc[:3, 3])
+    return np.array([K[0, 0] * pc[0] / pc[2] + K[0, 2], K[1, 1] * pc[1] / pc[2] + K[1, 2]])
+
+
+def person_scene(seed, pitch=8.0, h=1.6):
+    rng = np.random.default_rng(seed)
+    G = make_T(random_rotation(rng), rng.uniform(-3, 3, 3))
+    T_wc = G @ camera_pose_g(0.0, 0.0, rng.uniform(-180, 180), pitch)
+    plane = GroundPlane(G[:3, :3] @ UP_G, 0.0)
+    plane = GroundPlane(plane.normal, -float(plane.normal @ apply(G, [0.0, h, 0.0])))
+    return rng, G, T_wc, plane
+
+
+def box_of(K, T_wc, G, foot_g, height=1.7, half_width=0.25):
+    foot = apply(G, foot_g)
+    head = apply(G, np.asarray(foot_g) + [0, -height, 0])
+    uf, uh = project(K, T_wc, foot), project(K, T_wc, head)
+    depth = (T_wc[:3, :3].T @ (foot - T_wc[:3, 3]))[2]
+    w = K[0, 0] * half_width / depth
+    return (uf[0] - w, uh[1], uf[0] + w, uf[1], 0.9), foot
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_foot_point_on_the_ground_within_1cm(seed):
+    rng, G, T_wc, plane = person_scene(seed)
+    # a foot point 4..12 m in front of the camera, a little to the side, on the floor
+    T_g = np.linalg.inv(G) @ T_wc
+    z, x = rng.uniform(4, 12), rng.uniform(-1.5, 1.5)
+    foot_g = T_g[:3, 3] + z * (T_g[:3, :3] @ [0, 0, 1]) + x * (T_g[:3, :3] @ [1, 0, 0])
+    foot_g[1] = 1.6
+    box, foot = box_of(K, T_wc, G, foot_g)
+    assert feet_visible(box, SIZE[1])
+    got = place_person(box, K, T_wc, plane, image_size=SIZE)
+    assert got is not None and got.method == GROUND
+    assert np.linalg.norm(got.position - foot) < 0.01
+    assert got.range == pytest.approx(np.linalg.norm(foot - T_wc[:3, 3]), rel=1e-6)
+    assert np.allclose(T_wc[:3, :3] @ got.camera_point + T_wc[:3, 3], got.position)
+
+
+def test_foot_point_through_lens_distortion():
+    cv2 = pytest.importorskip("cv2")
+    _, G, T_wc, plane = person_scene(7)
+    T_g = np.linalg.inv(G) @ T_wc
+    foot_g = T_g[:3, 3] + 6 * (T_g[:3, :3] @ [0, 0, 1]) + 2 * (T_g[:3, :3] @ [1, 0, 0])
+    foot_g[1] = 1.6
+    box, foot = box_of(K, T_wc, G, foot_g)
+    dist = np.array([-0.25, 0.08, 0.001, -0.0005, 0.0])
+    bottom = np.array([[0.5 * (box[0] + box[2]), box[3]]])
+    ray = np.linalg.solve(K, np.array([bottom[0, 0], bottom[0, 1], 1.0]))
+    d_uv, _ = cv2.projectPoints(ray.reshape(1, 1, 3), np.zeros(3), np.zeros(3), K, dist)
+    du, dv = d_uv.reshape(2)
+    w = 0.5 * (box[2] - box[0])
+    dbox = (du - w, box[1], du + w, dv, 0.9)                    # the box the detector saw
+    got = place_person(dbox, K, T_wc, plane, image_size=SIZE, dist=dist)
+    assert got is not None and got.method == GROUND
+    assert np.linalg.norm(got.position - foot) < 0.01
+    wrong = place_person(dbox, K, T_wc, plane, image_size=SIZE)    # distortion ignored
+    assert np.linalg.norm(wrong.position - foot) > 0.05
+
+
+def body_points(rng, G, foot_g, n=40, half_width=0.25, height=1.7):
+    """Points on a fronto-parallel patch of the person's body (a camera with no pitch)."""
+    pts = np.stack([foot_g[0] + rng.uniform(-half_width, half_width, n),
+                    foot_g[1] - rng.uniform(0.2, height, n), np.full(n, foot_g[2])], axis=1)
+    return apply(G, pts)
+
+
+def test_feet_cut_off_uses_the_map_points():
+    rng = np.random.default_rng(0)
+    G = make_T(random_rotation(rng), [1.0, 2.0, 3.0])
+    T_wc = G @ camera_pose_g(0.0, 0.0, 0.0, 0.0)               # no pitch, looking along +z
+    plane = GroundPlane(G[:3, :3] @ UP_G, 0.0)
+    plane = GroundPlane(plane.normal, -float(plane.normal @ apply(G, [0.0, 1.6, 0.0])))
+    foot_g = np.array([0.4, 1.6, 3.0])                          # 3 m ahead: feet below the image
+    box, foot = box_of(K, T_wc, G, foot_g)
+    assert box[3] > SIZE[1]
+    box = (box[0], box[1], box[2], SIZE[1] - 1, box[4])        # the detector clips the box
+    assert not feet_visible(box, SIZE[1])
+    assert place_person(box, K, T_wc, plane, image_size=SIZE) is None      # no map points
+    background = apply(G, np.stack([rng.uniform(-3, 3, 200), rng.uniform(-1, 1.6, 200),
+                                    np.full(200, 9.0)], axis=1))
+    stray = apply(G, [[0.4, 0.5, 1.0], [0.45, 0.6, 1.2]])       # two near outliers: no cluster
+    cloud = np.concatenate([background, body_points(rng, G, foot_g), stray])
+    got = place_person(box, K, T_wc, plane, map_points=cloud, image_size=SIZE)
+    assert got is not None and got.method == MAP_POINTS
+    assert np.linalg.norm(got.position - foot) < 0.01
+    # without a plane: the centre ray at the body's depth, not dropped
+    got = place_person(box, K, T_wc, None, map_points=cloud, image_size=SIZE)
+    assert got.method == MAP_POINTS
+    assert (T_wc[:3, :3].T @ (got.position - T_wc[:3, 3]))[2] == pytest.approx(3.0, abs=1e-6)
+    # too few points in the box: None
+    assert place_person(box, K, T_wc, plane, map_points=cloud[-4:], image_size=SIZE) is None
+
+
+def test_feet_cut_off_with_a_pitched_camera_is_close():
+    rng, G, T_wc, plane = person_scene(3, pitch=10.0)
+    T_g = np.linalg.inv(G) @ T_wc
+    fwd = T_g[:3, :3] @ [0, 0, 1]
+    fwd[1] = 0
+    fwd /= np.linalg.norm(fwd)
+    foot_g = T_g[:3, 3] + 2.2 * fwd
+    foot_g[1] = 1.6
+    box, foot = box_of(K, T_wc, G, foot_g)
+    assert box[3] > SIZE[1]
+    box = (box[0], max(box[1], 0), box[2], SIZE[1] - 1, box[4])
+    side = np.cross(fwd, [0, 1, 0])
+    body_g = (foot_g + np.outer(rng.uniform(-0.2, 0.2, 60), side)
+              + np.outer(rng.uniform(0.2, 1.7, 60), [0, -1, 0]))
+    got = place_person(box, K, T_wc, plane, map_points=apply(G, body_g), image_size=SIZE)
+    assert got is not None and got.method == MAP_POINTS
+    assert np.linalg.norm(got.position - foot) < 0.15
+
+
+def test_placement_limits():
+    _, G, T_wc, plane = person_scene(4)
+    T_g = np.linalg.inv(G) @ T_wc
+    fwd = T_g[:3, :3] @ [0, 0, 1]
+    fwd[1] = 0
+    fwd /= np.linalg.norm(fwd)
+    foot_g = T_g[:3, 3] + 8 * fwd
+    foot_g[1] = 1.6
+    box, foot = box_of(K, T_wc, G, foot_g)
+    assert place_person(box, K, T_wc, plane, image_size=SIZE).method == GROUND
+    assert place_person(box, K, T_wc, plane, image_size=SIZE, max_range=5.0) is None
+    assert place_person(box, K, T_wc, None, image_size=SIZE) is None        # no plane, no points
+    # a box whose bottom is above the horizon: the ray never meets the ground
+    high = (box[0], 10.0, box[2], 60.0, 0.9)
+    assert ground_point([0.5 * (high[0] + high[2]), high[3]], K, T_wc, plane) is None
+    assert place_person(high, K, T_wc, plane, image_size=SIZE) is None
+    # a camera below the plane meets nothing
+    assert ground_point([320, 400], K, T_wc, GroundPlane(-plane.normal, -plane.offset)) is None
+    # the default range is 25 camera heights
+    far_g = T_g[:3, 3] + 45 * fwd
+    far_g[1] = 1.6
+    far_box, _ = box_of(K, T_wc, G, far_g)
+    assert place_person(far_box, K, T_wc, plane, image_size=SIZE) is None
+    assert place_person(far_box, K, T_wc, plane, image_size=SIZE, range_heights=30) is not None
+
+
+def test_placement_sigma_grows_with_the_square_of_the_range():
+    _, G, T_wc, plane = person_scene(2, pitch=0.0)
+    T_g = np.linalg.inv(G) @ T_wc
+    fwd = T_g[:3, :3] @ [0, 0, 1]
+    sig = {}
+    for d in (4.0, 8.0, 16.0):
+        foot_g = T_g[:3, 3] + d * fwd
+        foot_g[1] = 1.6
+        box, _ = box_of(K, T_wc, G, foot_g)
+        got = place_person(box, K, T_wc, plane, image_size=SIZE, pixel_sigma=2.0)
+        sig[d] = got.sigma
+        # one pixel of the bottom edge moves the foot by about d^2 / (f h) along the ray
+        assert got.sigma == pytest.approx(2.0 * d * d / (500 * 1.6), rel=0.1)
+    assert sig[16.0] / sig[8.0] == pytest.approx(4.0, rel=0.1)
+    # map points: the spread of the cluster's depths, at least 5 % of the depth
+    rng = np.random.default_rng(1)
+    foot_g = T_g[:3, 3] + 3.0 * fwd
+    foot_g[1] = 1.6
+    box, _ = box_of(K, T_wc, G, foot_g)
+    box = (box[0], box[1], box[2], SIZE[1] - 1, box[4])
+    blurred = np.stack([foot_g[0] + rng.uniform(-0.2, 0.2, 30),
+                        foot_g[1] - rng.uniform(0.2, 1.7, 30),
+                        foot_g[2] + rng.normal(0, 0.4, 30)], axis=1)    # depths spread 0.4 m
+    got = place_person(box, K, T_wc, plane, map_points=apply(G, blurred), image_size=SIZE)
+    assert got.method == MAP_POINTS and 0.15 < got.sigma < 0.8
 
 

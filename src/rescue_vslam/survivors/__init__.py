@@ -6,6 +6,9 @@ to undistort pixels when distortion coefficients are given)."""
 
 from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, camera_height,
                                            down_axis, fit_ground_plane, metric_scale)
+from rescue_vslam.survivors.placement import (GROUND, MAP_POINTS, Placement, feet_visible,
+                                              ground_point, map_points_depth, place_person)
 
 __all__ = ["GroundPlane", "ScaleKeeper", "camera_height", "down_axis", "fit_ground_plane",
-           "metric_scale"]
+           "metric_scale", "Placement", "GROUND", "MAP_POINTS", "feet_visible", "ground_point",
+           "map_points_depth", "place_person"]
