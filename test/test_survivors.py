@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.survivors import (GROUND, MAP_POINTS, GroundPlane, ScaleKeeper, camera_height,
-                                    down_axis, feet_visible, fit_ground_plane, ground_point,
-                                    metric_scale, place_person)
+from rescue_vslam.survivors import (GROUND, MAP_POINTS, GroundPlane, ScaleKeeper, Sighting,
+                                    SurvivorTracker, camera_height, down_axis, feet_visible,
+                                    fit_ground_plane, ground_point, metric_scale, place_person)
 from rescue_vslam.survivors.ground import angle_deg
+from rescue_vslam.survivors.tracker import weighted_median
 
 SETTINGS = dict(max_examples=25, deadline=None)
 
@@ -417,5 +418,280 @@ def test_placement_sigma_grows_with_the_square_of_the_range():
                         foot_g[2] + rng.normal(0, 0.4, 30)], axis=1)    # depths spread 0.4 m
     got = place_person(box, K, T_wc, plane, map_points=apply(G, blurred), image_size=SIZE)
     assert got.method == MAP_POINTS and 0.15 < got.sigma < 0.8
+
+
+# -- tracker ---------------------------------------------------------------------------------
+def floor_xz(x, z):
+    return np.array([x, 0.0, z])
+
+
+def noisy_sighting(rng, person, camera, sigma_t=0.005, sigma_r0=0.02, sigma_r=0.015, conf=0.8):
+    """A foot point with the error of a ground-plane placement: along the ray it grows with
+    the range (sigma_r0 + sigma_r d), across it much less (sigma_t d)."""
+    d_vec = person - camera
+    d_vec[1] = 0
+    d = float(np.linalg.norm(d_vec))
+    along = d_vec / max(d, 1e-9)
+    across = np.cross(along, [0, 1, 0])
+    p = (person + along * rng.normal(0, sigma_r0 + sigma_r * d)
+         + across * rng.normal(0, sigma_t * d))
+    return Sighting(p, conf, d)
+
+
+def run(tracker, rng, people, camera, frames, p_detect=0.9, false_rate=0.3,
+        area=((-20, 20), (-20, 20)), record=None):
+    """people(j, f) -> position or None (out of view); camera(f) -> centre."""
+    for f in frames:
+        cam = camera(f)
+        sightings, who = [], []
+        for j in range(len(people)):
+            pos = people[j](f)
+            if pos is not None and rng.random() < p_detect:
+                sightings.append(noisy_sighting(rng, pos, cam))
+                who.append(j)
+        for _ in range(rng.poisson(false_rate)):
+            sightings.append(Sighting(floor_xz(rng.uniform(*area[0]), rng.uniform(*area[1])),
+                                      0.3, 5.0))
+            who.append(-1)
+        order = rng.permutation(len(sightings))
+        ids = tracker.update(f, [sightings[i] for i in order])
+        if record is not None:
+            for i, sid in zip(order, ids):
+                if who[i] >= 0 and sid is not None:
+                    record.setdefault(who[i], set()).add(sid)
+
+
+def still(p):
+    return lambda f: p
+
+
+def test_n_people_noisy_sightings_and_false_detections():
+    rng = np.random.default_rng(0)
+    spots = [floor_xz(-4, 10), floor_xz(3, 12), floor_xz(0, 18), floor_xz(6, 4),
+             floor_xz(-7, 3)]
+    tracker = SurvivorTracker()
+    record = {}
+    # the camera walks from z = -15 towards and past them: each is seen far, then near
+    run(tracker, rng, [still(p) for p in spots], lambda f: floor_xz(0, -15 + 0.2 * f),
+        range(120), record=record)
+    survivors = tracker.survivors()
+    assert len(survivors) == len(spots)
+    assert [s.id for s in survivors] == list(range(1, len(spots) + 1))
+    for j, spot in enumerate(spots):
+        assert len(record[j]) == 1                              # one id per person
+        s = survivors[[x.id for x in survivors].index(next(iter(record[j])))]
+        assert np.linalg.norm(s.position - spot) < 0.3
+        assert not s.moving
+        assert s.frames_seen > 80 and s.best_confidence == pytest.approx(0.8)
+
+
+def test_ids_survive_a_gap_of_200_frames():
+    rng = np.random.default_rng(1)
+    spots = [floor_xz(-2, 6), floor_xz(2, 7), floor_xz(0, 11)]
+    tracker = SurvivorTracker()
+    before, after = {}, {}
+    cam = lambda f: floor_xz(0, 0)
+    run(tracker, rng, [still(p) for p in spots], cam, range(0, 50), record=before)
+    # the robot turns away: 200 frames with nobody, a few false detections elsewhere
+    run(tracker, rng, [lambda f: None] * 3, cam, range(50, 250), false_rate=0.2,
+        area=((-20, 20), (-30, -10)))
+    run(tracker, rng, [still(p) for p in spots], cam, range(250, 300), record=after)
+    assert len(tracker.survivors()) == 3
+    assert before == after and all(len(v) == 1 for v in before.values())
+    for s in tracker.survivors():
+        assert s.first_frame < 50 and s.last_frame >= 290
+
+
+def test_a_walker_is_moving_a_stander_is_not():
+    rng = np.random.default_rng(2)
+    start = floor_xz(-3, 8)
+
+    def walker(f):                          # walks 3 m at 1 m/s (10 fps), then stands
+        return start + np.array([min(f, 30) * 0.1, 0, 0])
+
+    tracker = SurvivorTracker()
+    record = {}
+    run(tracker, rng, [walker, still(floor_xz(2, 14))], lambda f: floor_xz(0, -5 + 0.1 * f),
+        range(80), false_rate=0.0, record=record)
+    survivors = {s.id: s for s in tracker.survivors()}
+    assert len(survivors) == 2 and all(len(v) == 1 for v in record.values())
+    walk, stand = survivors[next(iter(record[0]))], survivors[next(iter(record[1]))]
+    assert walk.moving and not stand.moving
+    assert np.linalg.norm(walk.position - walker(80)) < 0.3
+    assert np.linalg.norm(stand.position - floor_xz(2, 14)) < 0.2
+
+
+def test_two_people_1_5m_apart_stay_two():
+    rng = np.random.default_rng(3)
+    a, b = floor_xz(0, 7), floor_xz(1.5, 7)
+    tracker = SurvivorTracker()
+    record = {}
+    run(tracker, rng, [still(a), still(b)], lambda f: floor_xz(0.1 * math.sin(f / 9.0), 0.02 * f),
+        range(150), p_detect=0.8, false_rate=0.0, record=record)
+    assert len(tracker.survivors()) == 2
+    assert record[0] != record[1] and all(len(v) == 1 for v in record.values())
+    assert not any(s.moving for s in tracker.survivors())
+
+
+def test_one_person_seen_far_then_near_stays_one():
+    rng = np.random.default_rng(4)
+    spot = floor_xz(1.0, 32.0)
+    tracker = SurvivorTracker()
+    run(tracker, rng, [still(spot)], lambda f: floor_xz(0, 0.1 * f), range(300),
+        false_rate=0.0)             # from 32 m (along-ray sigma 0.5 m) to 2 m (0.05 m)
+    survivors = tracker.survivors()
+    assert len(survivors) == 1
+    assert not survivors[0].moving
+    assert np.linalg.norm(survivors[0].position - spot) < 0.1
+
+
+def test_single_false_detections_make_no_survivor():
+    tracker = SurvivorTracker()
+    tracker.update(0, [Sighting(floor_xz(3, 3), 0.9, 3.0)])
+    tracker.update(1, [Sighting(floor_xz(3, 3), 0.9, 3.0)])
+    assert tracker.survivors() == [] and len(tracker) == 0
+    for f in range(2, 10):
+        tracker.update(f, [])
+    assert tracker.tracks == []                                 # the tentative one is gone
+    ids = [tracker.update(f, [Sighting(floor_xz(3, 3), 0.9, 3.0)]) for f in range(10, 13)]
+    assert ids == [[None], [None], [1]] and len(tracker) == 1
+
+
+def test_a_sighting_sigma_widens_the_gate():
+    for sigma, joins in ((1.0, True), (0.1, False)):
+        tracker = SurvivorTracker()
+        for f in range(3):
+            tracker.update(f, [Sighting(floor_xz(0, 10), 0.9, 10.0, 0.05)])
+        ids = tracker.update(3, [Sighting(floor_xz(2.5, 10), 0.9, 10.0, sigma)])
+        assert ids == ([1] if joins else [None])
+    # without sigma, the range: 2.5 m off is inside the gate at 40 m, not at 10 m
+    for rng_m, joins in ((40.0, True), (10.0, False)):
+        tracker = SurvivorTracker()
+        for f in range(3):
+            tracker.update(f, [Sighting(floor_xz(0, 10), 0.9, 2.0)])
+        assert tracker.update(3, [Sighting(floor_xz(2.5, 10), 0.9, rng_m)]) == \
+            ([1] if joins else [None])
+
+
+def keyframe_run(tracker, spots, rng, frames, kf_every=10, noise=0.02):
+    """Sightings made from keyframes along a path; returns {kf_id: camera-to-world pose}."""
+    poses = {}
+    for f in frames:
+        kf = f // kf_every
+        if kf not in poses:
+            poses[kf] = make_T(rot_y(3.0 * kf), [0.3 * kf, 0.0, 0.5 * kf])
+        sightings = [Sighting(p + rng.normal(0, noise, 3) * [1, 0, 1], 0.7, 4.0) for p in spots]
+        tracker.update(f, sightings, keyframe_id=kf, keyframe_pose=poses[kf])
+    return poses
+
+
+def test_loop_closure_relocate_moves_tracks_with_their_keyframes():
+    rng = np.random.default_rng(5)
+    tracker = SurvivorTracker()
+    early, late = [floor_xz(-3, 5), floor_xz(3, 6)], [floor_xz(0, 20), floor_xz(5, 22)]
+    poses = keyframe_run(tracker, early, rng, range(0, 40))
+    poses.update(keyframe_run(tracker, late, rng, range(40, 80)))
+    before = {s.id: s.position for s in tracker.survivors()}
+    assert len(before) == 4
+    # the loop closure moves keyframes 4.. by a rigid correction; 0..3 stay
+    C = make_T(rot_y(6.0), [0.8, 0.0, -0.5])
+    corrected = {k: (C @ T if k >= 4 else T) for k, T in poses.items()}
+    tracker.relocate(lambda k: corrected.get(k))
+    after = {s.id: s.position for s in tracker.survivors()}
+    for sid in (1, 2):
+        assert np.linalg.norm(after[sid] - before[sid]) < 1e-9
+    for sid in (3, 4):
+        assert np.linalg.norm(after[sid] - apply(C, before[sid])) < 0.03
+    # the tracks keep being found where the map now puts the people
+    moved = [apply(C, p) for p in late]
+    for f in range(80, 90):
+        ids = tracker.update(f, [Sighting(p, 0.7, 4.0) for p in moved], keyframe_id=8,
+                             keyframe_pose=corrected[7])
+        assert ids == [3, 4]
+    # an unknown keyframe keeps its sightings where they were
+    tracker.relocate(lambda k: None)
+    assert len(tracker.survivors()) == 4
+
+
+def test_relocate_after_a_scale_correction():
+    rng = np.random.default_rng(6)
+    tracker = SurvivorTracker()
+    spots = [floor_xz(-2, 5), floor_xz(2, 6)]
+    poses = keyframe_run(tracker, spots, rng, range(30), noise=0.0)
+    before = [s.position for s in tracker.survivors()]
+    scaled = {k: make_T(T[:3, :3], 2.0 * T[:3, 3]) for k, T in poses.items()}
+    tracker.relocate(lambda k: scaled[k], scale=2.0)
+    assert np.allclose([s.position for s in tracker.survivors()], 2.0 * np.array(before))
+
+
+@settings(**SETTINGS)
+@given(seed=st.integers(0, 2 ** 31 - 1), n_people=st.integers(1, 6),
+       n_frames=st.integers(3, 25), dup=st.floats(0, 0.5), spread=st.floats(0.5, 6.0))
+def test_no_track_holds_two_sightings_of_one_frame(seed, n_people, n_frames, dup, spread):
+    rng = np.random.default_rng(seed)
+    people = rng.uniform(-spread, spread, (n_people, 2))
+    tracker = SurvivorTracker()
+    for f in range(n_frames):
+        sightings = []
+        for x, z in people:
+            if rng.random() < 0.8:
+                sightings.append(Sighting(floor_xz(x, z) + rng.normal(0, 0.3, 3), 0.5,
+                                          rng.uniform(0, 20)))
+                if rng.random() < dup:                          # a duplicate detection
+                    sightings.append(Sighting(floor_xz(x, z) + rng.normal(0, 0.3, 3), 0.4, 5))
+        ids = tracker.update(f, sightings)
+        assert len(ids) == len(sightings)
+        confirmed = [i for i in ids if i is not None]
+        assert len(confirmed) == len(set(confirmed))            # one survivor per sighting
+    for track in tracker.tracks:
+        assert len(set(track.frames)) == len(track.frames)
+    assert [s.id for s in tracker.survivors()] == list(range(1, len(tracker) + 1))
+
+
+@settings(**SETTINGS)
+@given(seed=st.integers(0, 2 ** 31 - 1), n_people=st.integers(1, 8),
+       frac=st.floats(0.0, 0.95), rng_m=st.floats(0, 30), gap=st.integers(1, 100))
+def test_every_in_gate_sighting_matches_when_people_are_far_apart(seed, n_people, frac, rng_m,
+                                                                  gap):
+    rng = np.random.default_rng(seed)
+    grid = rng.permutation(64)[:n_people]
+    people = [floor_xz(12.0 * (g % 8), 12.0 * (g // 8)) for g in grid]
+    tracker = SurvivorTracker()
+    for f in range(3):
+        tracker.update(f, [Sighting(p, 0.9, 0.0) for p in people])
+    ids = tracker.update(3, [Sighting(p, 0.9, 0.0) for p in people])
+    assert ids == list(range(1, n_people + 1))
+    # a later frame: a random subset, each sighting anywhere inside its person's gate
+    f = 3 + gap
+    keep = [j for j in range(n_people) if rng.random() < 0.7]
+    sightings = []
+    for j in keep:
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        radius = frac * (tracker.gate_m + tracker.range_gain * rng_m)
+        sightings.append(Sighting(people[j] + radius * direction, 0.5, rng_m))
+    order = rng.permutation(len(keep))
+    ids = tracker.update(f, [sightings[i] for i in order])
+    assert ids == [keep[i] + 1 for i in order]
+    assert len(tracker.tracks) == n_people
+
+
+def test_weighted_median():
+    assert weighted_median(np.array([1.0, 2.0, 10.0]), np.ones(3)) == 2.0
+    assert weighted_median(np.array([1.0, 2.0]), np.ones(2)) == 1.5
+    assert weighted_median(np.array([1.0, 2.0, 10.0]), np.array([1.0, 1.0, 5.0])) == 10.0
+    rows = weighted_median(np.array([[3.0, 1.0, 2.0], [0.0, 0.0, 9.0]]), np.ones((2, 3)))
+    assert np.allclose(rows, [2.0, 0.0])
+
+
+def test_tracker_rejects_bad_input():
+    tracker = SurvivorTracker()
+    ids = tracker.update(0, [Sighting(np.array([np.nan, 0, 0]), 0.9, 1.0),
+                             Sighting(floor_xz(1, 1), 0.9, 1.0)])
+    assert ids == [None, None] and len(tracker.tracks) == 1
+    with pytest.raises(ValueError):
+        tracker.update(1, [Sighting(floor_xz(1, 1))], keyframe_id=3)
+    with pytest.raises(ValueError):
+        SurvivorTracker(gate_m=0)
 
 

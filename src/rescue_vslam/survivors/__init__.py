@@ -8,7 +8,8 @@ from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, camera_heig
                                            down_axis, fit_ground_plane, metric_scale)
 from rescue_vslam.survivors.placement import (GROUND, MAP_POINTS, Placement, feet_visible,
                                               ground_point, map_points_depth, place_person)
+from rescue_vslam.survivors.tracker import Sighting, Survivor, SurvivorTracker
 
 __all__ = ["GroundPlane", "ScaleKeeper", "camera_height", "down_axis", "fit_ground_plane",
            "metric_scale", "Placement", "GROUND", "MAP_POINTS", "feet_visible", "ground_point",
-           "map_points_depth", "place_person"]
+           "map_points_depth", "place_person", "Sighting", "Survivor", "SurvivorTracker"]
