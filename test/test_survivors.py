@@ -6,14 +6,17 @@ at y = 0, pitched a little; the SLAM world is that frame moved by a random rigid
 no test relies on the world's axes."""
 
 import math
+import os
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from rescue_vslam.survivors import (GROUND, MAP_POINTS, GroundPlane, ScaleKeeper, Sighting,
-                                    SurvivorTracker, camera_height, down_axis, feet_visible,
-                                    fit_ground_plane, ground_point, metric_scale, place_person)
+from rescue_vslam.survivors import (GROUND, MAP_POINTS, SURVIVORS_HEADER, GroundPlane,
+                                    ScaleKeeper, Sighting, Survivor, SurvivorTracker,
+                                    camera_height, down_axis, feet_visible, fit_ground_plane,
+                                    ground_point, metric_scale, place_person,
+                                    read_survivors_csv, write_survivors_csv)
 from rescue_vslam.survivors.ground import angle_deg
 from rescue_vslam.survivors.tracker import weighted_median
 
@@ -695,3 +698,85 @@ def test_tracker_rejects_bad_input():
         SurvivorTracker(gate_m=0)
 
 
+# -- survivors.csv ---------------------------------------------------------------------------
+def test_survivors_csv_round_trip(tmp_path):
+    survivors = [Survivor(1, np.array([1.23456, -0.5, 12.0]), 3, 250, 180, 0.91234, False),
+                 Survivor(2, np.array([-4.0, 0.0004, 7.777]), 10, 40, 25, 0.5, True)]
+    path = str(tmp_path / "survivors.csv")
+    with open(path, "w") as handle:
+        handle.write("old")
+    write_survivors_csv(path, survivors)
+    with open(path) as handle:
+        text = handle.read()
+    header = "id,x,y,z,first_frame,last_frame,frames_seen,best_confidence,moving"
+    assert text.splitlines()[0] == header
+    assert text.splitlines()[1] == "1,1.235,-0.500,12.000,3,250,180,0.912,0"
+    assert text.splitlines()[2] == "2,-4.000,0.000,7.777,10,40,25,0.500,1"
+    back = read_survivors_csv(path)
+    assert len(back) == 2
+    for a, b in zip(survivors, back):
+        assert np.allclose(a.position, b.position, atol=5e-4)
+        assert (a.id, a.first_frame, a.last_frame, a.frames_seen, a.moving) == \
+               (b.id, b.first_frame, b.last_frame, b.frames_seen, b.moving)
+        assert a.best_confidence == pytest.approx(b.best_confidence, abs=5e-4)
+    assert sorted(os.listdir(str(tmp_path))) == ["survivors.csv"]   # no temp file left
+    write_survivors_csv(path, [])
+    assert read_survivors_csv(path) == []
+    with open(path) as handle:
+        assert handle.read() == ",".join(SURVIVORS_HEADER) + "\n"
+
+
+def test_survivors_csv_from_the_tracker(tmp_path):
+    rng = np.random.default_rng(8)
+    tracker = SurvivorTracker()
+    run(tracker, rng, [still(floor_xz(1, 5)), still(floor_xz(-2, 9))],
+        lambda f: floor_xz(0, 0), range(20), false_rate=0.0)
+    path = str(tmp_path / "survivors.csv")
+    write_survivors_csv(path, tracker.survivors())
+    back = read_survivors_csv(path)
+    assert [s.id for s in back] == [1, 2]
+    assert np.allclose([s.position for s in back], [s.position for s in tracker.survivors()],
+                       atol=5e-4)
+
+
+# -- all together ----------------------------------------------------------------------------
+def test_boxes_to_survivors_end_to_end():
+    """A pitched camera stands, then walks towards three standers (14 to 25 m away) and a
+    walker; noisy boxes (1.5 px: 1.2 m along the ray at 25 m) are placed on a plane fitted
+    from a noisy map and tracked: one survivor each, where they stand, only the walker
+    moving."""
+    rng = np.random.default_rng(9)
+    h = 1.6
+    points, poses, G = room_scene(rng, h, noise=0.01)
+    plane = fit_ground_plane(points, poses, rng=0)
+    standers = [np.array([-2.0, h, 14.0]), np.array([2.5, h, 18.0]), np.array([0.5, h, 25.0])]
+
+    def walker(f):
+        return np.array([-3.0 + 0.08 * min(f, 50), h, 10.0])
+
+    tracker = SurvivorTracker()
+    record = {}
+    for f in range(160):
+        T_wc = G @ camera_pose_g(0.3 * math.sin(f / 15.0), 0.08 * max(0, f - 40), 0.0,
+                                 2.0 * math.sin(f / 7.0) + 6.0)
+        sightings, who = [], []
+        for j, foot_g in enumerate(standers + [walker(f)]):
+            box, _ = box_of(K, T_wc, G, foot_g)
+            if box[3] > SIZE[1] or box[2] < 0 or box[0] > SIZE[0] or rng.random() > 0.9:
+                continue                                        # out of view or missed
+            noisy = (box[0] + rng.normal(0, 1.0), box[1], box[2] + rng.normal(0, 1.0),
+                     box[3] + rng.normal(0, 1.5), box[4])
+            got = place_person(noisy, K, T_wc, plane, image_size=SIZE)
+            if got is not None:
+                sightings.append(Sighting.from_placement(got, noisy[4]))
+                who.append(j)
+        for sid, j in zip(tracker.update(f, sightings), who):
+            if sid is not None:
+                record.setdefault(j, set()).add(sid)
+    survivors = {s.id: s for s in tracker.survivors()}
+    assert len(survivors) == 4 and all(len(v) == 1 for v in record.values())
+    for j, foot_g in enumerate(standers + [walker(160)]):
+        s = survivors[next(iter(record[j]))]
+        last_range = np.linalg.norm(apply(G, foot_g) - T_wc[:3, 3])   # 4 to 15 m at the end
+        assert np.linalg.norm(s.position - apply(G, foot_g)) < 0.1 + 0.03 * last_range
+        assert s.moving == (j == 3)

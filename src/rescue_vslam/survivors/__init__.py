@@ -4,6 +4,8 @@ points and the metric scale it gives (:mod:`.ground`), a person's foot point in 
 (:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only
 to undistort pixels when distortion coefficients are given)."""
 
+from rescue_vslam.survivors.csvfile import (SURVIVORS_HEADER, read_survivors_csv,
+                                            survivors_csv_text, write_survivors_csv)
 from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, camera_height,
                                            down_axis, fit_ground_plane, metric_scale)
 from rescue_vslam.survivors.placement import (GROUND, MAP_POINTS, Placement, feet_visible,
@@ -12,4 +14,6 @@ from rescue_vslam.survivors.tracker import Sighting, Survivor, SurvivorTracker
 
 __all__ = ["GroundPlane", "ScaleKeeper", "camera_height", "down_axis", "fit_ground_plane",
            "metric_scale", "Placement", "GROUND", "MAP_POINTS", "feet_visible", "ground_point",
-           "map_points_depth", "place_person", "Sighting", "Survivor", "SurvivorTracker"]
+           "map_points_depth", "place_person", "Sighting", "Survivor", "SurvivorTracker",
+           "SURVIVORS_HEADER", "survivors_csv_text", "write_survivors_csv",
+           "read_survivors_csv"]
