@@ -12,6 +12,14 @@ The paper's functions keep their stable import path (docs/interfaces.md §8):
 They are imported on first use, so ``import rescue_vslam.slam`` stays light.
 """
 
+from pkgutil import extend_path
+
+# The generated messages (rescue_vslam.msg) live in the catkin devel or install space, beside
+# this source folder: whichever rescue_vslam folder Python finds first, the package spans all
+# of them (as catkin's own relay __init__ does), so ``rescue_vslam.msg`` imports however
+# rescue_vslam_ros and rescue_vslam are imported, in any order.
+__path__ = extend_path(__path__, __name__)
+
 __version__ = "0.1.0"
 
 _STABLE = {
