@@ -40,7 +40,7 @@ def main():
         cv2.imwrite(image, frame)
         cv2.imwrite(mask_path, mask)
         config = load_config()
-        result = run_image(image, tmp, config, mask_path)
+        plan = run_image(image, tmp, config, mask_path)
         for name in ("sector_map", "navigation_map", "cost_heatmap", "cost_surface"):
             picture = cv2.imread(os.path.join(tmp, name + ".png"))
             cv2.imwrite(os.path.join(figures, name + ".jpg"), picture, [cv2.IMWRITE_JPEG_QUALITY, 82])
@@ -48,7 +48,7 @@ def main():
         side = annotate(frame, pipeline.process(frame), config)
         side = cv2.resize(side, (side.shape[1] * 2 // 3, side.shape[0] * 2 // 3))
         cv2.imwrite(os.path.join(figures, "annotated_frame.jpg"), side, [cv2.IMWRITE_JPEG_QUALITY, 82])
-    print("target:", result.sectors[result.target] if result.target is not None else None)
+    print("target:", plan.target.sector if plan.target is not None else None)
     slam_figure(figures)
     variants_figure(figures)
     return 0

@@ -23,7 +23,7 @@ from bench.machine import machine
 from rescue_vslam.params.loader import load_config
 from rescue_vslam.detection.detector import make_detection
 from rescue_vslam.planning.astar import astar, cost_field, path_cost
-from rescue_vslam.app.pipeline import plan_frame
+from rescue_vslam.planning.plan import plan_frame
 
 SECTIONS = ("planning", "detector", "video", "slam", "ros")
 
@@ -118,10 +118,10 @@ def bench_planning_per_frame(rng, repeats):
             ours, plain = [], []
             for _ in range(repeats):
                 ours.append(timed(plan_frame, people, 768, 576, config, mask)[0])
-                result = plan_frame(people, 768, 576, config, mask)
+                plan = plan_frame(people, 768, 576, config, mask)
                 start = time.perf_counter()
-                for cell in result.nav_cells:
-                    plain_astar(result.occupancy, result.start_cell, cell)
+                for person in plan.persons:
+                    plain_astar(plan.occupancy, plan.start_cell, person.cell)
                 plain.append(time.perf_counter() - start)
             rows.append({"mask": mask_name, "people": people_count,
                          "ours_ms_median": median_ms(ours),

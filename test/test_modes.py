@@ -32,7 +32,7 @@ def check_png(path, min_size=(100, 100)):
 
 def test_image_mode_without_mask(tmp_path, assets_dir, config, detector, capsys):
     out = str(tmp_path / "img")
-    result = run_image(os.path.join(assets_dir, "bus.jpg"), out, config, detector=detector)
+    plan = run_image(os.path.join(assets_dir, "bus.jpg"), out, config, detector=detector)
     for name in REFERENCE_FILES + ("recommendations.csv",):
         mode = os.stat(os.path.join(out, name)).st_mode
         assert mode & 0o044 == 0o044 & ~current_umask(), "written 0600 (mkstemp's mode)"
@@ -46,7 +46,8 @@ def test_image_mode_without_mask(tmp_path, assets_dir, config, detector, capsys)
     assert all(r[0] == "0" and r[7] != "" for r in rows)
     scores = [float(r[6]) for r in rows]
     assert scores == sorted(scores, reverse=True)
-    assert sorted(r[2] for r in rows) == sorted(result.sectors)
+    assert sorted(r[2] for r in rows) == sorted(p.sector for p in plan.persons)
+    assert [int(r[1]) for r in rows] == [p.rank for p in plan.ranked]
     printed = capsys.readouterr().out
     assert "4 person(s)" in printed and "B1:" in printed and "target: sector" in printed
 
@@ -59,23 +60,23 @@ def test_image_mode_with_mask_blocks_paths(tmp_path, assets_dir, config, detecto
     mask_path = str(tmp_path / "mask.png")
     cv2.imwrite(mask_path, mask)
     out = str(tmp_path / "masked")
-    result = run_image(os.path.join(assets_dir, "bus.jpg"), out, config, mask_path, detector=detector)
-    assert result.occupancy.sum() > 0
-    assert result.occupancy[:, 0].sum() >= 1 and result.occupancy.all(axis=1).any()
-    above = [i for i, d in enumerate(result.detections) if d.cy < h * 0.75]
-    assert above and all(result.paths[i] is None for i in above)
+    plan = run_image(os.path.join(assets_dir, "bus.jpg"), out, config, mask_path, detector=detector)
+    assert plan.occupancy.sum() > 0
+    assert plan.occupancy[:, 0].sum() >= 1 and plan.occupancy.all(axis=1).any()
+    above = [p for p in plan.persons if p.detection.cy < h * 0.75]
+    assert above and all(p.path is None and p.path_length is None for p in above)
     header, rows = read_csv(os.path.join(out, "recommendations.csv"))
     assert any(r[7] == "" for r in rows)                 # unreachable -> empty path length
     free = run_image(os.path.join(assets_dir, "bus.jpg"), str(tmp_path / "free"), config,
                      detector=detector)
-    assert all(p is not None for p in free.paths)
+    assert all(p.reachable for p in free.persons)
 
 
 def test_video_mode_30_frames(tmp_path, vtest_path, config, detector):
     out = str(tmp_path / "video")
     seen = []
     count = run_video(vtest_path, out, config, max_frames=30, detector=detector, progress=False,
-                      on_frame=lambda i, r: seen.append(len(r.detections)))
+                      on_frame=lambda i, plan: seen.append(len(plan.persons)))
     assert count == 30
     capture = cv2.VideoCapture(os.path.join(out, "annotated.mp4"))
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 30
@@ -129,6 +130,6 @@ def test_grey_and_rgba_images_accepted(tmp_path, assets_dir, config, detector):
     cv2.imwrite(grey, cv2.cvtColor(colour, cv2.COLOR_BGR2GRAY))
     rgba = str(tmp_path / "rgba.png")
     cv2.imwrite(rgba, cv2.cvtColor(colour, cv2.COLOR_BGR2BGRA))
-    assert len(run_image(rgba, str(tmp_path / "a"), config, detector=detector).detections) == 2
-    result = run_image(grey, str(tmp_path / "g"), config, detector=detector)
-    assert result.width == colour.shape[1] and len(result.detections) >= 1
+    assert len(run_image(rgba, str(tmp_path / "a"), config, detector=detector).persons) == 2
+    plan = run_image(grey, str(tmp_path / "g"), config, detector=detector)
+    assert plan.width == colour.shape[1] and len(plan.persons) >= 1

@@ -27,16 +27,16 @@ def library_detections(msg: DetectionArray) -> List[LibDetection]:
             for d in msg.detections]
 
 
-def recommendation_array_msg(header: Header, result) -> RecommendationArray:
-    """RecommendationArray of a FrameResult: every person, rank 1 first."""
+def recommendation_array_msg(header: Header, plan) -> RecommendationArray:
+    """RecommendationArray of a FramePlan: every person, rank 1 first."""
     out = RecommendationArray(header=header)
-    for rank, index in enumerate(result.ranking, start=1):
-        length = result.path_lengths[index]
-        row, col = result.nav_cells[index]
+    for person in plan.ranked:
+        length = person.path_length
+        row, col = person.cell
         out.recommendations.append(Recommendation(
-            detection_index=index, rank=rank, score=result.scores[index],
-            reachable=length is not None, path_length=float("nan") if length is None else length,
-            pixel_distance=result.pixel_distances[index], target_row=row, target_col=col,
-            sector=result.sectors[index]))
+            detection_index=person.index, rank=person.rank, score=person.score,
+            reachable=person.reachable, path_length=float("nan") if length is None else length,
+            pixel_distance=person.pixel_distance, target_row=row, target_col=col,
+            sector=person.sector))
     return out
 

@@ -46,19 +46,19 @@ class GridGeometry(object):
                 position=self.point(row, col, lift=0.01), orientation=Quaternion(w=1.0))))
         return msg
 
-    def markers_msg(self, image_header: Header, result, ns: str = "persons") -> MarkerArray:
-        """A DELETEALL (clears the last frame's), then one text marker per person:
-        '#rank sector score'."""
+    def markers_msg(self, image_header: Header, plan, ns: str = "persons") -> MarkerArray:
+        """A DELETEALL (clears the last frame's), then one text marker per person of the
+        FramePlan, by rank: '#rank sector score' (id = the detection's index)."""
         header = self.header(image_header)
         out = MarkerArray()
         out.markers.append(Marker(header=header, ns=ns, action=Marker.DELETEALL))
-        for rank, index in enumerate(result.ranking, start=1):
-            row, col = result.nav_cells[index]
-            target = rank == 1
-            text = "#%d %s %.2f%s" % (rank, result.sectors[index], result.scores[index],
-                                      "" if result.paths[index] is not None else " unreachable")
+        for person in plan.ranked:
+            row, col = person.cell
+            target = person.rank == 1
+            text = "#%d %s %.2f%s" % (person.rank, person.sector, person.score,
+                                      "" if person.reachable else " unreachable")
             out.markers.append(Marker(
-                header=header, ns=ns, id=index, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
+                header=header, ns=ns, id=person.index, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
                 pose=Pose(position=self.point(row, col, lift=0.05), orientation=Quaternion(w=1.0)),
                 scale=Point(x=0.0, y=0.0, z=1.6 * self.resolution), text=text,
                 color=ColorRGBA(r=0.9 if target else 0.1, g=0.0 if target else 0.1,

@@ -1,4 +1,5 @@
-"""Image mode and video mode: loops around the pipeline that write DESIGN §4's files."""
+"""Image mode and video mode: loops around the pipeline that write docs/interfaces.md §4's
+files."""
 
 import os
 import sys
@@ -13,7 +14,8 @@ from rescue_vslam.io.media import VideoSource, read_image, read_mask
 from rescue_vslam.io.outputs import (AnnotatedVideo, RecommendationCsv, ensure_dir, reference_folder,
                       reference_indices, write_frame_artefacts, write_recommendations_csv,
                       write_reference_frame)
-from rescue_vslam.app.pipeline import FrameResult, Pipeline
+from rescue_vslam.app.pipeline import Pipeline
+from rescue_vslam.planning.plan import FramePlan
 from rescue_vslam.planning.sectors import cell_label
 
 
@@ -21,10 +23,10 @@ def warn(message: str) -> None:
     print("warning: %s" % message, file=sys.stderr)
 
 
-def sector_counts(results: List[FrameResult], config: Config) -> Dict[str, int]:
+def sector_counts(plans: List[FramePlan], config: Config) -> Dict[str, int]:
     counts = Counter()
-    for result in results:
-        counts.update(result.sectors)
+    for plan in plans:
+        counts.update(person.sector for person in plan.persons)
     return {cell_label(r, c): counts.get(cell_label(r, c), 0)
             for r in range(config.grid_rows) for c in range(config.grid_cols)}
 
@@ -38,15 +40,15 @@ def sector_table(counts: Dict[str, float], config: Config, fmt: str = "%d") -> s
     return "\n".join(lines)
 
 
-def describe_target(result: FrameResult) -> str:
-    if result.target is None:
+def describe_target(plan: FramePlan) -> str:
+    target = plan.target
+    if target is None:
         return "no person detected"
-    index = result.target
-    det = result.detections[index]
-    length = result.path_lengths[index]
+    det = target.detection
+    length = target.path_length
     path = "unreachable" if length is None else "path %.2f cells" % length
     return ("target: sector %s, centroid (%.0f, %.0f), confidence %.2f, score %.3f, %s"
-            % (result.sectors[index], det.cx, det.cy, det.confidence, result.scores[index], path))
+            % (target.sector, det.cx, det.cy, det.confidence, target.score, path))
 
 
 def load_mask(mask_path: Optional[str], width: int, height: int, resize: bool) -> Optional[np.ndarray]:
@@ -54,25 +56,25 @@ def load_mask(mask_path: Optional[str], width: int, height: int, resize: bool) -
 
 
 def run_image(image_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
-              resize_mask: bool = False, detector=None) -> FrameResult:
+              resize_mask: bool = False, detector=None) -> FramePlan:
     frame = read_image(image_path)
     height, width = frame.shape[:2]
     mask = load_mask(mask_path, width, height, resize_mask)
     pipeline = Pipeline(config, detector, mask)
     ensure_dir(out_dir)
-    result = pipeline.process(frame, with_cost_field=True)
-    write_frame_artefacts(out_dir, frame, result, config.grid_rows, config.grid_cols)
-    write_recommendations_csv(os.path.join(out_dir, "recommendations.csv"), [(0, result)])
-    print("%s: %d person(s), per sector:" % (image_path, len(result.detections)))
-    print(sector_table(sector_counts([result], config), config))
-    print(describe_target(result))
+    plan = pipeline.process(frame, with_cost_field=True)
+    write_frame_artefacts(out_dir, frame, plan, config.grid_rows, config.grid_cols)
+    write_recommendations_csv(os.path.join(out_dir, "recommendations.csv"), [(0, plan)])
+    print("%s: %d person(s), per sector:" % (image_path, len(plan.persons)))
+    print(sector_table(sector_counts([plan], config), config))
+    print(describe_target(plan))
     print("wrote %s" % out_dir)
-    return result
+    return plan
 
 
-def annotate(frame: np.ndarray, result: FrameResult, config: Config) -> np.ndarray:
-    return side_by_side(draw_sector_overlay(frame, result, config.grid_rows, config.grid_cols),
-                        draw_navigation_overlay(frame, result))
+def annotate(frame: np.ndarray, plan: FramePlan, config: Config) -> np.ndarray:
+    return side_by_side(draw_sector_overlay(frame, plan, config.grid_rows, config.grid_cols),
+                        draw_navigation_overlay(frame, plan))
 
 
 class AnnotationWriter:
@@ -105,9 +107,9 @@ class AnnotationWriter:
         if self.error is not None:
             raise self.error
 
-    def write(self, frame: np.ndarray, result: FrameResult) -> None:
+    def write(self, frame: np.ndarray, plan: FramePlan) -> None:
         self._raise()
-        self.queue.put((frame, result))
+        self.queue.put((frame, plan))
 
     def close(self) -> None:
         """Finish every queued frame, then close the video (renamed into place)."""
@@ -135,14 +137,14 @@ def regenerate_references(video_path: str, out_dir: str, wanted: List[int], done
         return
     for index, frame in enumerate(VideoSource(video_path, max_frames=missing[-1] + 1)):
         if index in missing:
-            result = pipeline.process(frame, with_cost_field=True)
-            write_reference_frame(out_dir, index, frame, result, config.grid_rows, config.grid_cols)
+            plan = pipeline.process(frame, with_cost_field=True)
+            write_reference_frame(out_dir, index, frame, plan, config.grid_rows, config.grid_cols)
 
 
 def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
               resize_mask: bool = False, max_frames: Optional[int] = None, detector=None,
               progress: Optional[bool] = None,
-              on_frame: Optional[Callable[[int, FrameResult], None]] = None) -> int:
+              on_frame: Optional[Callable[[int, FramePlan], None]] = None) -> int:
     """Process a video; returns the number of frames processed."""
     source = VideoSource(video_path, max_frames)
     mask = load_mask(mask_path, source.width, source.height, resize_mask)
@@ -161,19 +163,19 @@ def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional
     try:
         for index, frame in enumerate(source):
             want_ref = index in planned
-            result = pipeline.process(frame, with_cost_field=want_ref)
-            csv_out.write_frame(index, result)
-            video.write(frame, result)
+            plan = pipeline.process(frame, with_cost_field=want_ref)
+            csv_out.write_frame(index, plan)
+            video.write(frame, plan)
             if want_ref:
-                write_reference_frame(out_dir, index, frame, result, config.grid_rows, config.grid_cols)
+                write_reference_frame(out_dir, index, frame, plan, config.grid_rows, config.grid_cols)
                 done_refs.append(index)
-            totals.update(result.sectors)
-            if result.target is not None:
-                targets[result.sectors[result.target]] += 1
+            totals.update(person.sector for person in plan.persons)
+            if plan.target is not None:
+                targets[plan.target.sector] += 1
             processed = index + 1
             bar.update(1)
             if on_frame is not None:
-                on_frame(index, result)
+                on_frame(index, plan)
     finally:
         bar.close()
         csv_out.close()

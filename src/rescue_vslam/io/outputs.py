@@ -1,4 +1,4 @@
-"""The files a run leaves (DESIGN §4), written so that nothing is left half-written:
+"""The files a run leaves (docs/interfaces.md §4), written so that nothing is left half-written:
 images and whole files go to a temporary name and are renamed into place; the CSV gets one
 write + flush per frame; the video is renamed into place when it is closed."""
 
@@ -64,17 +64,17 @@ def _fmt(value: float, digits: int) -> str:
     return ("%%.%df" % digits) % value
 
 
-def csv_rows(frame_index: int, result, top: int = TOP_N) -> List[List[str]]:
-    """The CSV rows of one frame: its top ``top`` persons by rank."""
+def csv_rows(frame_index: int, plan, top: int = TOP_N) -> List[List[str]]:
+    """The CSV rows of one frame (a FramePlan): its top ``top`` persons by rank."""
     rows = []
-    for rank, index in enumerate(result.ranking[:top], start=1):
-        det = result.detections[index]
-        length = result.path_lengths[index]
-        row, col = result.nav_cells[index]
-        rows.append([str(frame_index), str(rank), result.sectors[index], _fmt(det.cx, 1),
-                     _fmt(det.cy, 1), _fmt(det.confidence, 4), _fmt(result.scores[index], 4),
+    for person in plan.ranked[:top]:
+        det = person.detection
+        length = person.path_length
+        row, col = person.cell
+        rows.append([str(frame_index), str(person.rank), person.sector, _fmt(det.cx, 1),
+                     _fmt(det.cy, 1), _fmt(det.confidence, 4), _fmt(person.score, 4),
                      "" if length is None else _fmt(length, 3),
-                     _fmt(result.pixel_distances[index], 1), str(row), str(col)])
+                     _fmt(person.pixel_distance, 1), str(row), str(col)])
     return rows
 
 
@@ -87,10 +87,10 @@ def csv_text(rows: Iterable[Sequence[str]]) -> str:
 
 
 def write_recommendations_csv(path: str, frames: Iterable) -> None:
-    """A whole CSV at once (image mode): ``frames`` yields (frame_index, result)."""
+    """A whole CSV at once (image mode): ``frames`` yields (frame_index, plan)."""
     rows = [CSV_HEADER]
-    for frame_index, result in frames:
-        rows.extend(csv_rows(frame_index, result))
+    for frame_index, plan in frames:
+        rows.extend(csv_rows(frame_index, plan))
     atomic_write_bytes(path, csv_text(rows).encode())
 
 
@@ -104,8 +104,8 @@ class RecommendationCsv:
         self.handle.write(csv_text([CSV_HEADER]))
         self.handle.flush()
 
-    def write_frame(self, frame_index: int, result) -> None:
-        rows = csv_rows(frame_index, result)
+    def write_frame(self, frame_index: int, plan) -> None:
+        rows = csv_rows(frame_index, plan)
         if rows:
             self.handle.write(csv_text(rows))
             self.handle.flush()
@@ -166,22 +166,22 @@ def reference_folder(out_dir: str, frame_index: int) -> str:
     return os.path.join(out_dir, "reference", "frame_%06d" % frame_index)
 
 
-def write_frame_artefacts(folder: str, frame_bgr: np.ndarray, result, grid_rows: int = 3,
+def write_frame_artefacts(folder: str, frame_bgr: np.ndarray, plan, grid_rows: int = 3,
                           grid_cols: int = 3, frame_index: Optional[int] = None) -> List[str]:
     """The four PNGs of one frame (sector map, navigation map, heatmap, surface) in ``folder``."""
     from rescue_vslam.viz.overlays import draw_navigation_overlay, draw_sector_overlay
     from rescue_vslam.viz.cost_plots import save_cost_heatmap, save_cost_surface
     ensure_dir(folder)
     paths = [os.path.join(folder, name) for name in REFERENCE_FILES]
-    atomic_write_image(paths[0], draw_sector_overlay(frame_bgr, result, grid_rows, grid_cols))
-    atomic_write_image(paths[1], draw_navigation_overlay(frame_bgr, result))
+    atomic_write_image(paths[0], draw_sector_overlay(frame_bgr, plan, grid_rows, grid_cols))
+    atomic_write_image(paths[1], draw_navigation_overlay(frame_bgr, plan))
     title = "" if frame_index is None else " (frame %d)" % frame_index
-    save_cost_heatmap(paths[2], result, title=title)
-    save_cost_surface(paths[3], result, title=title)
+    save_cost_heatmap(paths[2], plan, title=title)
+    save_cost_surface(paths[3], plan, title=title)
     return paths
 
 
-def write_reference_frame(out_dir: str, frame_index: int, frame_bgr: np.ndarray, result,
+def write_reference_frame(out_dir: str, frame_index: int, frame_bgr: np.ndarray, plan,
                           grid_rows: int = 3, grid_cols: int = 3) -> List[str]:
-    return write_frame_artefacts(reference_folder(out_dir, frame_index), frame_bgr, result,
+    return write_frame_artefacts(reference_folder(out_dir, frame_index), frame_bgr, plan,
                                  grid_rows, grid_cols, frame_index)

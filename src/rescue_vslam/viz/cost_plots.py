@@ -23,30 +23,30 @@ def _save(fig: Figure, path: str) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
-def _path_arrays(result):
-    path = result.target_path
+def _path_arrays(plan):
+    path = plan.target_path
     if not path:
         return None
     cells = np.array(path)
     return cells[:, 0], cells[:, 1]
 
 
-def cost_heatmap_figure(result, title: str = "") -> Figure:
-    field = result.ensure_cost_field()
+def cost_heatmap_figure(plan, title: str = "") -> Figure:
+    field = plan.ensure_cost_field()
     fig = Figure(figsize=(7.5, 6.2))
     ax = fig.add_subplot(1, 1, 1)
     masked = np.ma.masked_invalid(np.where(np.isinf(field), np.nan, field))
     cmap = _viridis_with_bad()
     image = ax.imshow(masked, cmap=cmap, origin="upper", interpolation="nearest")
     fig.colorbar(image, ax=ax, label="path cost from START (cells)")
-    path = _path_arrays(result)
+    path = _path_arrays(plan)
     if path is not None:
         ax.plot(path[1], path[0], color="red", linewidth=2.5, label="A* path to GOAL")
-    sr, sc = result.start_cell
+    sr, sc = plan.start_cell
     ax.plot(sc, sr, marker="o", markersize=12, color="white", markeredgecolor="black",
             linestyle="none", label="START")
-    if result.target is not None:
-        gr, gc = result.nav_cells[result.target]
+    if plan.target is not None:
+        gr, gc = plan.target.cell
         ax.plot(gc, gr, marker="*", markersize=18, color="red", markeredgecolor="black",
                 linestyle="none", label="GOAL (rank 1)")
     handles, _ = ax.get_legend_handles_labels()
@@ -76,8 +76,8 @@ def _viridis_with_bad():
     return cmap
 
 
-def cost_surface_figure(result, title: str = "") -> Figure:
-    field = result.ensure_cost_field()
+def cost_surface_figure(plan, title: str = "") -> Figure:
+    field = plan.ensure_cost_field()
     fig = Figure(figsize=(8.5, 6.5))
     ax = fig.add_subplot(1, 1, 1, projection="3d")
     if hasattr(ax, "computed_zorder"):  # matplotlib >= 3.5: draw the path over the surface
@@ -93,15 +93,15 @@ def cost_surface_figure(result, title: str = "") -> Figure:
     if unreachable.any():
         ax.scatter(cc[unreachable], rr[unreachable], np.zeros(unreachable.sum()),
                    color=UNREACHABLE_COLOUR, marker="s", s=6, label="obstacle / unreachable (hole)")
-    path = _path_arrays(result)
+    path = _path_arrays(plan)
     if path is not None:
         ax.plot(path[1], path[0], field[path[0], path[1]] + 0.02 * top, color="red", linewidth=3,
                 label="A* path", zorder=5)
-    sr, sc = result.start_cell
+    sr, sc = plan.start_cell
     ax.scatter([sc], [sr], [0.0], color="white", edgecolor="black", s=80, label="START",
                depthshade=False, zorder=6)
-    if result.target is not None:
-        gr, gc = result.nav_cells[result.target]
+    if plan.target is not None:
+        gr, gc = plan.target.cell
         z = field[gr, gc] if np.isfinite(field[gr, gc]) else 0.0
         ax.scatter([gc], [gr], [z], color="red", marker="*", s=220, edgecolor="black",
                    label="GOAL", depthshade=False, zorder=6)
@@ -116,9 +116,9 @@ def cost_surface_figure(result, title: str = "") -> Figure:
     return fig
 
 
-def save_cost_heatmap(path: str, result, title: str = "") -> None:
-    _save(cost_heatmap_figure(result, title), path)
+def save_cost_heatmap(path: str, plan, title: str = "") -> None:
+    _save(cost_heatmap_figure(plan, title), path)
 
 
-def save_cost_surface(path: str, result, title: str = "") -> None:
-    _save(cost_surface_figure(result, title), path)
+def save_cost_surface(path: str, plan, title: str = "") -> None:
+    _save(cost_surface_figure(plan, title), path)

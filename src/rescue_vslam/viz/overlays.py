@@ -123,18 +123,19 @@ def draw_detection(image: np.ndarray, det, text: str, colour: Colour, thickness:
     put_label(image, text, (det.x1, det.y1 - h - base - 4), colour, scale)
 
 
-def draw_sector_overlay(frame_bgr: np.ndarray, result, grid_rows: int = 3, grid_cols: int = 3,
+def draw_sector_overlay(frame_bgr: np.ndarray, plan, grid_rows: int = 3, grid_cols: int = 3,
                         alpha: float = 0.45) -> np.ndarray:
     """The frame with the sector grid (semi-transparent lines), a label in each sector's
     corner, and each detection's box, centroid and sector label."""
     height, width = frame_bgr.shape[:2]
     thick, scale = _thickness(width), _text_scale(width)
     out = blend_layer(frame_bgr.copy(), sector_layer(height, width, grid_rows, grid_cols, alpha))
-    for index, det in enumerate(result.detections):
-        colour = TARGET_COLOUR if index == result.target else BOX_COLOUR
-        text = "%s %.2f" % (result.sectors[index], det.confidence)
+    for person in plan.persons:
+        det = person.detection
+        colour = TARGET_COLOUR if person.rank == 1 else BOX_COLOUR
+        text = "%s %.2f" % (person.sector, det.confidence)
         draw_detection(out, det, text, colour, thick, scale)
-    put_label(out, "%d person(s)" % len(result.detections), (4, height - 30), GRID_COLOUR, scale)
+    put_label(out, "%d person(s)" % len(plan.persons), (4, height - 30), GRID_COLOUR, scale)
     return out
 
 
@@ -143,34 +144,34 @@ def cell_centre(row: int, col: int, ys: np.ndarray, xs: np.ndarray) -> Tuple[int
     return int((xs[col] + xs[col + 1] - 1) // 2), int((ys[row] + ys[row + 1] - 1) // 2)
 
 
-def draw_navigation_overlay(frame_bgr: np.ndarray, result) -> np.ndarray:
+def draw_navigation_overlay(frame_bgr: np.ndarray, plan) -> np.ndarray:
     """The frame with the navigation grid, occupied cells, every person (rank), START, the
     recommended GOAL and the A* path to it as a red polyline."""
     height, width = frame_bgr.shape[:2]
-    rows, cols = result.occupancy.shape
+    rows, cols = plan.occupancy.shape
     thick, scale = _thickness(width), _text_scale(width)
     ys, xs = cell_bounds(height, rows), cell_bounds(width, cols)
     out = cv2.convertScaleAbs(frame_bgr, alpha=0.8)       # dimmed, so the overlay stands out
-    blend_layer(out, navigation_layer(height, width, result.occupancy))
-    path = result.target_path
+    blend_layer(out, navigation_layer(height, width, plan.occupancy))
+    path = plan.target_path
     if path:
         points = np.array([cell_centre(r, c, ys, xs) for r, c in path], dtype=np.int32)
         cv2.polylines(out, [points.reshape(-1, 1, 2)], False, PATH_COLOUR, thick + 2, cv2.LINE_AA)
-    for index, det in enumerate(result.detections):
-        rank = result.rank_of(index)
-        is_target = index == result.target
+    for person in plan.persons:
+        det, rank = person.detection, person.rank
+        is_target = rank == 1
         colour = TARGET_COLOUR if is_target else BOX_COLOUR
         if is_target:
-            r, c = result.nav_cells[index]
+            r, c = person.cell
             cv2.rectangle(out, (int(xs[c]), int(ys[r])), (int(xs[c + 1]) - 1, int(ys[r + 1]) - 1),
                           TARGET_COLOUR, thick + 1)
         centre = (int(round(det.cx)), int(round(det.cy)))
         cv2.circle(out, centre, 4 * thick + 3, colour, -1)
         text = "#%d GOAL" % rank if is_target else "#%d" % rank
-        if result.paths[index] is None:
+        if not person.reachable:
             text += " unreachable"
         put_label(out, text, (centre[0] + 6 * thick, centre[1] - 6 * thick), colour, scale)
-    sx, sy = int(round(result.start_px[0])), int(round(result.start_px[1]))
+    sx, sy = int(round(plan.start_px[0])), int(round(plan.start_px[1]))
     cv2.circle(out, (sx, sy), 6 * thick + 3, START_COLOUR, -1)
     (tw, th), _ = cv2.getTextSize("START", FONT, scale, 1)
     put_label(out, "START", (sx - tw // 2, sy - th - 12 * thick), START_COLOUR, scale)
