@@ -9,3 +9,7 @@ float32 pixel_distance
 int32 target_row
 int32 target_col
 string sector
+# The A* path as navigation cells (path_rows[i], path_cols[i]), the start cell first and the
+# target cell last; both empty when unreachable
+int32[] path_rows
+int32[] path_cols

@@ -6,7 +6,8 @@ library does not.
   keys), every bad value an InputError naming the parameter;
 - :mod:`node` — node scaffolding: fatal errors, exit status 2 on bad input;
 - :mod:`images` — sensor_msgs/Image <-> numpy;
-- :mod:`conversions` — detections and recommendations <-> messages;
+- :mod:`conversions` — detections and recommendations <-> messages, and the planner's
+  messages back to the library's FramePlan (what the recorder writes);
 - :mod:`grids` — the image-plane grids as OccupancyGrid, Path and markers;
 - :mod:`stamps` — pairing messages of several topics by the image's stamp.
 """

@@ -1,12 +1,17 @@
-"""Library results <-> rescue_vslam messages: detections and recommendations."""
+"""Library results <-> rescue_vslam messages: detections, recommendations, and back from the
+planner's messages to the library's per-frame plan (what the recorder writes)."""
 
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
+import numpy as np
 from std_msgs.msg import Header
 
 from rescue_vslam.detection.detector import Detection as LibDetection
 from rescue_vslam.msg import Detection, DetectionArray, Recommendation, RecommendationArray
+from rescue_vslam.planning.astar import path_cost
+from rescue_vslam.planning.plan import FramePlan, PersonPlan, start_pixel
 from rescue_vslam.planning.sectors import grid_cell, sector_label
+
 
 def detection_array_msg(header: Header, width: int, height: int,
                         detections: Sequence[LibDetection], config) -> DetectionArray:
@@ -27,16 +32,72 @@ def library_detections(msg: DetectionArray) -> List[LibDetection]:
             for d in msg.detections]
 
 
-def recommendation_array_msg(header: Header, plan) -> RecommendationArray:
-    """RecommendationArray of a FramePlan: every person, rank 1 first."""
+def recommendation_array_msg(header: Header, plan: FramePlan) -> RecommendationArray:
+    """RecommendationArray of a FramePlan: every person, rank 1 first, with its A* path."""
     out = RecommendationArray(header=header)
     for person in plan.ranked:
         length = person.path_length
         row, col = person.cell
+        path = person.path or []
         out.recommendations.append(Recommendation(
             detection_index=person.index, rank=person.rank, score=person.score,
             reachable=person.reachable, path_length=float("nan") if length is None else length,
             pixel_distance=person.pixel_distance, target_row=row, target_col=col,
-            sector=person.sector))
+            sector=person.sector, path_rows=[int(r) for r, _ in path],
+            path_cols=[int(c) for _, c in path]))
     return out
 
+
+def occupancy_array(grid) -> np.ndarray:
+    """A nav_msgs/OccupancyGrid as the library's occupancy (uint8 rows x cols, 1 where the
+    cell is not free: occupied, or unknown (-1))."""
+    data = np.asarray(grid.data, dtype=np.int16)
+    if data.size != grid.info.width * grid.info.height:
+        raise ValueError("occupancy grid holds %d cells, not %dx%d"
+                         % (data.size, grid.info.width, grid.info.height))
+    return (data.reshape(grid.info.height, grid.info.width) != 0).astype(np.uint8)
+
+
+def frame_plan(detections: DetectionArray, recommendations: RecommendationArray, occupancy,
+               start_px: Optional[Sequence[float]] = None) -> FramePlan:
+    """The planner's answer as the library's FramePlan, without planning again: the persons of
+    ``detections`` with the rank, score, pixel distance, target cell, sector and A* path of
+    their recommendation; the path cost is that of the path cells (as ``plan_frame`` computes
+    it). ``occupancy`` is the planner's grid (an OccupancyGrid or an array); ``start_px`` the
+    start pixel of the planner's configuration (None: bottom centre). Raises ValueError when
+    the messages do not describe one frame's plan (every detection ranked exactly once, path
+    cells in pairs, a path for each reachable person)."""
+    occ = occupancy if isinstance(occupancy, np.ndarray) else occupancy_array(occupancy)
+    width, height = int(detections.image_width), int(detections.image_height)
+    dets = library_detections(detections)
+    recs = {}
+    for rec in recommendations.recommendations:
+        index = int(rec.detection_index)
+        if index >= len(dets) or index in recs:
+            raise ValueError("recommendation for detection %d: %s" % (
+                index, "ranked twice" if index in recs else
+                "only %d detection(s)" % len(dets)))
+        recs[index] = rec
+    if len(recs) != len(dets):
+        missing = sorted(set(range(len(dets))) - set(recs))
+        raise ValueError("detection(s) %s have no recommendation" % missing)
+    persons = []
+    for index, det in enumerate(dets):
+        rec = recs[index]
+        if len(rec.path_rows) != len(rec.path_cols):
+            raise ValueError("recommendation for detection %d: %d path rows but %d path columns"
+                             % (index, len(rec.path_rows), len(rec.path_cols)))
+        path = [(int(r), int(c)) for r, c in zip(rec.path_rows, rec.path_cols)] or None
+        if rec.reachable and path is None:
+            raise ValueError("recommendation for detection %d: reachable but no path cells"
+                             % index)
+        if not rec.reachable:
+            path = None
+        persons.append(PersonPlan(
+            index, det, rec.sector, (int(rec.target_row), int(rec.target_col)), path,
+            None if path is None else path_cost(path), float(rec.pixel_distance),
+            float(rec.score), int(rec.rank)))
+    start = start_pixel(width, height, start_px)
+    rows, cols = occ.shape
+    return FramePlan(width, height, tuple(persons), occ, start,
+                     grid_cell(start[0], start[1], width, height, rows, cols))

@@ -162,6 +162,12 @@ class BusTest(unittest.TestCase):
             self.assertLessEqual(max(abs(a[0] - b[0]), abs(a[1] - b[1])), 1)
         length = sum(math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(cells, cells[1:]))
         self.assertAlmostEqual(length, recs[0].path_length, places=3)
+        # each recommendation carries its A* path: rank 1's is planner/path
+        self.assertEqual(list(zip(recs[0].path_rows, recs[0].path_cols)), cells)
+        for r in recs:
+            self.assertEqual(len(r.path_rows), len(r.path_cols))
+            self.assertEqual((r.path_rows[0], r.path_cols[0]), start_cell)
+            self.assertEqual((r.path_rows[-1], r.path_cols[-1]), (r.target_row, r.target_col))
 
         markers = self.markers.wait_for(
             lambda m: any(k.header.stamp == det.header.stamp for k in m.markers), 30)
