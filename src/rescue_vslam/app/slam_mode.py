@@ -13,11 +13,11 @@ from rescue_vslam.errors import InputError
 from rescue_vslam.slam.camera import load_calibration, scale_for_size
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.evaluation import ate, evaluate_against_kitti, read_kitti_poses
+from rescue_vslam.io.media import open_frames
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
 from rescue_vslam.params.slam import load_params
 from rescue_vslam.slam.place_recognition import vocabulary_for
 from rescue_vslam.viz.trajectory_plot import plot_top_view
-from rescue_vslam.io.sources import FrameSource
 from rescue_vslam.slam.system import SlamSystem
 
 
@@ -29,11 +29,11 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     """Run SLAM on ``source``; returns a summary dict (and writes the files when ``out_dir``)."""
     params = load_params(config, overrides)
     camera = load_calibration(calib)
-    frames = FrameSource(source, max_frames)
+    frames = open_frames(source, max_frames, colour="grey", devices=False)
     camera = scale_for_size(camera, frames.size)
     if fps is not None and not fps > 0:
         raise InputError("--fps must be > 0, got %r" % fps)
-    fps = fps or frames.default_fps()
+    fps = fps or frames.fps
     gt_poses = read_kitti_poses(gt) if gt else None
     vocab = vocabulary_for(params)
     if out_dir:

@@ -1,7 +1,18 @@
-"""Reading images, masks, videos and image folders, with one-line InputErrors for bad files."""
+"""Frames in: image files, masks, and the frame sources every mode reads (a folder of images
+sorted by name, a video file, a V4L2 device), with one-line InputErrors that name the file.
+
+``open_frames(source)`` picks the kind from the source (a device index or ``/dev/videoN``, a
+folder, else a video file); each kind also works alone (video mode opens a ``VideoSource``).
+Every source gives its frames as BGR uint8 (``colour="bgr"``) or as one grey uint8 channel
+(``colour="grey"``, what SLAM tracks), all of the first frame's size, and tells its ``fps``,
+``size`` and ``expected_count`` (0 when unknown). Folders and video files can be iterated
+again (a looping camera); each pass starts at the first frame.
+"""
 
 import os
-from typing import Iterator, List, Optional
+import stat
+import time
+from typing import Callable, Iterator, List, Optional, Tuple, Union
 
 import cv2
 import numpy as np
@@ -9,6 +20,10 @@ import numpy as np
 from rescue_vslam.errors import InputError
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm", ".webp")
+COLOURS = ("bgr", "grey")
+FOLDER_FPS = 10.0     # an image folder has no frame rate of its own
+DEVICE_FPS = 30.0     # a device that does not report one
+VIDEO_FPS = 10.0      # a video file whose container claims none (or nonsense)
 
 
 def check_readable_file(path: str, what: str) -> str:
@@ -39,13 +54,28 @@ def to_bgr8(image: np.ndarray) -> np.ndarray:
     return image
 
 
-def decode_image(path: str, what: str = "image") -> np.ndarray:
-    """The image file decoded unchanged (any depth/channels), or an InputError."""
+def to_grey8(image: np.ndarray) -> np.ndarray:
+    """A decoded 8-bit frame (BGR, BGRA or grey) as one grey channel."""
+    if image.ndim == 2:
+        return image
+    if image.shape[2] == 1:
+        return image[:, :, 0]
+    if image.shape[2] == 4:
+        return cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def _decode(path: str, what: str, flags: int) -> np.ndarray:
     check_readable_file(path, what)
-    image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    image = cv2.imread(path, flags)
     if image is None or image.size == 0:
         raise InputError("%s is not a readable image: %s" % (what, path))
     return image
+
+
+def decode_image(path: str, what: str = "image") -> np.ndarray:
+    """The image file decoded unchanged (any depth/channels), or an InputError."""
+    return _decode(path, what, cv2.IMREAD_UNCHANGED)
 
 
 def read_image(path: str) -> np.ndarray:
@@ -77,16 +107,93 @@ def list_image_folder(path: str) -> List[str]:
     return files
 
 
-class VideoSource:
+class FrameSource(object):
+    """What every source has: ``path``, ``colour``, ``max_frames`` (None: all), ``fps``,
+    ``width`` x ``height`` (the first frame's), ``expected_count``; iterating gives the frames,
+    ``frames()`` the (index, frame) pairs."""
+
+    kind = ""
+
+    def __init__(self, path: str, max_frames: Optional[int], colour: str) -> None:
+        if max_frames is not None and max_frames < 1:
+            raise InputError("--max-frames must be >= 1, got %d" % max_frames)
+        if colour not in COLOURS:
+            raise ValueError("colour must be one of %s, got %r" % (COLOURS, colour))
+        self.path = path
+        self.max_frames = max_frames
+        self.colour = colour
+        self.fps = 0.0
+        self.width = 0
+        self.height = 0
+
+    @property
+    def size(self) -> Tuple[int, int]:
+        return self.width, self.height
+
+    @property
+    def expected_count(self) -> int:
+        """Frames this source is expected to give (0 when unknown)."""
+        return 0
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        raise NotImplementedError
+
+    def frames(self) -> Iterator[Tuple[int, np.ndarray]]:
+        return enumerate(self)
+
+    def close(self) -> None:
+        pass
+
+    def _convert(self, image: np.ndarray) -> np.ndarray:
+        return to_grey8(image) if self.colour == "grey" else to_bgr8(image)
+
+    def _checked(self, image: np.ndarray, name: str) -> np.ndarray:
+        height, width = image.shape[:2]
+        if (width, height) != (self.width, self.height):
+            raise InputError("frame %s is %dx%d, earlier frames are %dx%d"
+                             % (name, width, height, self.width, self.height))
+        return image
+
+
+class ImageFolderSource(FrameSource):
+    """The images of a folder (IMAGE_EXTENSIONS), sorted by name, at ``fps`` (default 10)."""
+
+    kind = "folder"
+
+    def __init__(self, path: str, max_frames: Optional[int] = None, colour: str = "bgr",
+                 fps: float = FOLDER_FPS) -> None:
+        super(ImageFolderSource, self).__init__(path, max_frames, colour)
+        self.files = list_image_folder(path)[:max_frames]
+        self.fps = float(fps)
+        first = self._read(self.files[0])
+        self.height, self.width = first.shape[:2]
+
+    @property
+    def expected_count(self) -> int:
+        return len(self.files)
+
+    def _read(self, path: str) -> np.ndarray:
+        if self.colour == "grey":   # decoded straight to grey, as OpenCV's codecs do it
+            return _decode(path, "frame", cv2.IMREAD_GRAYSCALE)
+        return to_bgr8(_decode(path, "frame", cv2.IMREAD_UNCHANGED))
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for path in self.files:
+            yield self._checked(self._read(path), path)
+
+
+class VideoSource(FrameSource):
     """Frames of a video file, checked on opening (exists, non-empty, decodes a first frame).
 
     ``frame_count`` is the container's claim (0 when unknown); a truncated file simply stops
-    early, and ``frames_read`` tells how far it got.
+    early, and ``frames_read`` tells how far the last pass got.
     """
 
-    def __init__(self, path: str, max_frames: Optional[int] = None):
+    kind = "video"
+
+    def __init__(self, path: str, max_frames: Optional[int] = None, colour: str = "bgr") -> None:
+        super(VideoSource, self).__init__(path, max_frames, colour)
         check_readable_file(path, "video")
-        self.path = path
         self.capture = cv2.VideoCapture(path)
         if not self.capture.isOpened():
             raise InputError("not a readable video: %s" % path)
@@ -96,13 +203,11 @@ class VideoSource:
             raise InputError("video has no readable frame: %s" % path)
         self._first = first
         fps = self.capture.get(cv2.CAP_PROP_FPS)
-        self.fps = float(fps) if fps and np.isfinite(fps) and 0 < fps < 1000 else 10.0
+        self.fps = float(fps) if fps and np.isfinite(fps) and 0 < fps < 1000 else VIDEO_FPS
         count = int(self.capture.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         self.frame_count = max(count, 0)
-        self.max_frames = max_frames
         self.frames_read = 0
-        self.width = first.shape[1]
-        self.height = first.shape[0]
+        self.height, self.width = first.shape[:2]
 
     @property
     def expected_count(self) -> int:
@@ -112,18 +217,110 @@ class VideoSource:
             count = min(count, self.max_frames) if count else self.max_frames
         return count
 
+    def _start(self):
+        """The capture and its first frame: the ones read on opening, then a fresh capture
+        for each further pass."""
+        if self._first is not None:
+            first, self._first = self._first, None
+            return self.capture, first
+        self.capture = cv2.VideoCapture(self.path)
+        ok, first = self.capture.read() if self.capture.isOpened() else (False, None)
+        return self.capture, first if ok else None
+
     def __iter__(self) -> Iterator[np.ndarray]:
-        frame = self._first
-        self._first = None
-        while frame is not None:
-            if self.max_frames is not None and self.frames_read >= self.max_frames:
-                break
-            self.frames_read += 1
-            yield to_bgr8(frame)
-            ok, frame = self.capture.read()
-            if not ok:
-                frame = None
-        self.capture.release()
+        capture, frame = self._start()
+        self.frames_read = 0
+        try:
+            while frame is not None:
+                if self.max_frames is not None and self.frames_read >= self.max_frames:
+                    break
+                name = "%s#%d" % (self.path, self.frames_read)
+                self.frames_read += 1
+                yield self._checked(self._convert(frame), name)
+                ok, frame = capture.read()
+                if not ok:
+                    frame = None
+        finally:
+            capture.release()
 
     def close(self) -> None:
         self.capture.release()
+
+
+def _wait_a_moment() -> None:
+    time.sleep(0.1)
+
+
+class DeviceSource(FrameSource):
+    """A live V4L2 camera (an index, or a /dev/videoN path), at its own fps (30 when it reports
+    none). It never ends by itself before ``max_frames``: a failed read calls ``on_no_frame``
+    (default: wait 0.1 s) and tries again. The size is that of the first frame delivered
+    (asked for with ``width``/``height`` when non-zero)."""
+
+    kind = "device"
+
+    def __init__(self, device: Union[int, str], max_frames: Optional[int] = None,
+                 colour: str = "bgr", width: int = 0, height: int = 0,
+                 on_no_frame: Optional[Callable[[], None]] = None) -> None:
+        super(DeviceSource, self).__init__(str(device), max_frames, colour)
+        self.capture = cv2.VideoCapture(device)
+        if not self.capture.isOpened():
+            if isinstance(device, int):
+                raise InputError("camera device %d cannot be opened (/dev/video%d)"
+                                 % (device, device))
+            raise InputError("camera device cannot be opened: %s" % device)
+        if width:
+            self.capture.set(cv2.CAP_PROP_FRAME_WIDTH, width)
+        if height:
+            self.capture.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
+        fps = self.capture.get(cv2.CAP_PROP_FPS)
+        self.fps = float(fps) if fps and np.isfinite(fps) and 0 < fps < 1000 else DEVICE_FPS
+        self.width = int(self.capture.get(cv2.CAP_PROP_FRAME_WIDTH) or 0)
+        self.height = int(self.capture.get(cv2.CAP_PROP_FRAME_HEIGHT) or 0)
+        self.on_no_frame = on_no_frame or _wait_a_moment
+        self._sized = False
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        count = 0
+        while self.max_frames is None or count < self.max_frames:
+            ok, frame = self.capture.read()
+            if not ok or frame is None:
+                self.on_no_frame()
+                continue
+            frame = self._convert(frame)
+            if not self._sized:
+                self.height, self.width = frame.shape[:2]
+                self._sized = True
+            count += 1
+            yield self._checked(frame, "%s#%d" % (self.path, count - 1))
+
+    def close(self) -> None:
+        self.capture.release()
+
+
+def is_device(source: str) -> bool:
+    """A device index ("0") or a character device (/dev/video0)."""
+    if source.isdigit():
+        return True
+    try:
+        return stat.S_ISCHR(os.stat(source).st_mode)
+    except OSError:
+        return False
+
+
+def open_frames(source: str, max_frames: Optional[int] = None, colour: str = "bgr",
+                devices: bool = True, width: int = 0, height: int = 0,
+                on_no_frame: Optional[Callable[[], None]] = None) -> FrameSource:
+    """The frames of ``source``: a V4L2 device (an index or /dev/videoN, unless ``devices`` is
+    false), a folder of images (sorted by name), else a video file. ``width``, ``height`` and
+    ``on_no_frame`` concern devices only (see DeviceSource)."""
+    text = str(source).strip()
+    if devices and is_device(text):
+        return DeviceSource(int(text) if text.isdigit() else text, max_frames, colour,
+                            width, height, on_no_frame)
+    path = os.path.expanduser(text)
+    if os.path.isdir(path):
+        return ImageFolderSource(path, max_frames, colour)
+    if not os.path.exists(path):
+        raise InputError("source not found: %s" % path)
+    return VideoSource(path, max_frames, colour)
