@@ -121,3 +121,14 @@ def test_planning_does_not_import_the_detector():
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_sector_overlay_of_a_plan_and_of_bare_detections(config, people):
+    """The detector node draws sectors without a plan: same picture, no target colour."""
+    from rescue_vslam.viz.overlays import draw_sector_overlay, draw_sectors
+    frame = np.random.default_rng(3).integers(0, 255, (H, W, 3), dtype=np.uint8)
+    plan = plan_frame(people, W, H, config)
+    labelled = [(p.detection, p.sector, p.rank == 1) for p in plan.persons]
+    assert np.array_equal(draw_sector_overlay(frame, plan), draw_sectors(frame, labelled))
+    plain = draw_sectors(frame, [(d, s, False) for d, s, _ in labelled])
+    assert not np.array_equal(plain, draw_sectors(frame, labelled))

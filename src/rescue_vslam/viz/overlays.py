@@ -1,7 +1,7 @@
 """Overlays drawn on the camera frame: the sector map and the navigation map."""
 
 from functools import lru_cache
-from typing import Optional, Tuple
+from typing import Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -125,17 +125,26 @@ def draw_detection(image: np.ndarray, det, text: str, colour: Colour, thickness:
 
 def draw_sector_overlay(frame_bgr: np.ndarray, plan, grid_rows: int = 3, grid_cols: int = 3,
                         alpha: float = 0.45) -> np.ndarray:
+    """The sector map of a FramePlan (see ``draw_sectors``), the recommended person (rank 1)
+    in the target colour."""
+    return draw_sectors(frame_bgr, [(p.detection, p.sector, p.rank == 1) for p in plan.persons],
+                        grid_rows, grid_cols, alpha)
+
+
+def draw_sectors(frame_bgr: np.ndarray, labelled: Sequence[Tuple[object, str, bool]],
+                 grid_rows: int = 3, grid_cols: int = 3, alpha: float = 0.45) -> np.ndarray:
     """The frame with the sector grid (semi-transparent lines), a label in each sector's
-    corner, and each detection's box, centroid and sector label."""
+    corner, and each person's box, centroid and sector label; ``labelled`` holds (detection,
+    sector label, is the target) per person (the detector node has no plan, hence no
+    target)."""
     height, width = frame_bgr.shape[:2]
     thick, scale = _thickness(width), _text_scale(width)
     out = blend_layer(frame_bgr.copy(), sector_layer(height, width, grid_rows, grid_cols, alpha))
-    for person in plan.persons:
-        det = person.detection
-        colour = TARGET_COLOUR if person.rank == 1 else BOX_COLOUR
-        text = "%s %.2f" % (person.sector, det.confidence)
+    for det, sector, is_target in labelled:
+        colour = TARGET_COLOUR if is_target else BOX_COLOUR
+        text = "%s %.2f" % (sector, det.confidence)
         draw_detection(out, det, text, colour, thick, scale)
-    put_label(out, "%d person(s)" % len(plan.persons), (4, height - 30), GRID_COLOUR, scale)
+    put_label(out, "%d person(s)" % len(labelled), (4, height - 30), GRID_COLOUR, scale)
     return out
 
 
