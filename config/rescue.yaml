@@ -1,23 +1,30 @@
 # rescue_vslam detection-and-planning parameters (the paper's defaults).
-# Read by the CLI (`./rescue image|video`, `--config` overrides keys) and by the ROS nodes
-# (as private params). Unknown keys and bad values are rejected at start, naming the key.
+# Read by the CLI (`./rescue image|video|mission`, `--config` overrides keys) and by the ROS
+# nodes (as private params). Unknown keys and bad values are rejected at start, naming the key.
+# Written from the declarations in src/rescue_vslam/params/schema.py (type, range, default and
+# meaning of every key): change a key there, then `./rescue env python -m
+# rescue_vslam.params.schema` rewrites this file (a test checks that the two agree).
 
-# Ultralytics model: any format ultralytics.YOLO loads (.pt, OpenVINO folder, .onnx, .engine).
-# null = the project's default (../shared/models/yolo11n_int8_openvino_model, copied by setup).
-model_path: null
-# Detections below this confidence are dropped (0..1).
-min_conf: 0.25
-# COCO class ids kept; [0] = person.
-classes: [0]
-# Sector grid over the frame: rows A.. top to bottom, columns 1.. left to right.
-grid_rows: 3
-grid_cols: 3
-# Navigation / occupancy grid over the frame.
-nav_rows: 30
-nav_cols: 30
-# Recommendation weights: S = w_conf*C + w_path*(1-P) + w_dist*(1-D).
-w_conf: 0.6
-w_path: 0.3
-w_dist: 0.1
-# Robot start pixel [x, y]; null = bottom centre (W/2, H-1).
-start_px: null
+# Ultralytics model: any format ultralytics.YOLO loads (.pt, OpenVINO, .onnx, .engine). null =
+# the project's default (../shared/models/yolo11n_int8_openvino_model, copied by setup).
+model_path: null            # null or a path
+# Detections below this confidence are dropped
+min_conf: 0.25              # a number in [0, 1]
+# COCO class ids kept; [0] = person
+classes: [0]                # a non-empty list of integers >= 0
+# Sector grid rows over the frame (A.. top to bottom)
+grid_rows: 3                # an integer >= 1
+# Sector grid columns over the frame (1.. left to right)
+grid_cols: 3                # an integer >= 1
+# Navigation / occupancy grid rows over the frame
+nav_rows: 30                # an integer >= 1
+# Navigation / occupancy grid columns over the frame
+nav_cols: 30                # an integer >= 1
+# Recommendation weight of the confidence. S = w_conf*C + w_path*(1-P) + w_dist*(1-D).
+w_conf: 0.6                 # a number >= 0
+# Recommendation weight of the A* path length
+w_path: 0.3                 # a number >= 0
+# Recommendation weight of the pixel distance
+w_dist: 0.1                 # a number >= 0
+# Robot start pixel [x, y]; null = bottom centre (W/2, H-1)
+start_px: null              # null or a list of 2 numbers >= 0
