@@ -12,7 +12,7 @@ from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.geometry import skew, so3_exp
 from rescue_vslam.slam.initialisation import (Initialiser, check_motion, five_point_motion,
                                              motions_agree)
-from rescue_vslam.params.slam import load_params
+from rescue_vslam.params.loader import load_params
 
 CAM = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
 

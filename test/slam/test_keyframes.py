@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.keyframes import KeyframePolicy
 from rescue_vslam.slam.map import Map
-from rescue_vslam.params.slam import load_params
+from rescue_vslam.params.loader import load_params
 from slam_helpers import pose_from_rotvec
 
 PARAMS = load_params()

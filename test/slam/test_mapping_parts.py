@@ -177,7 +177,7 @@ def test_blas_limited_when_openblas_is_loaded():
 def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
     """Points seen by 2 keyframes carry a (here simulated) depth error; with enough points seen
     by 3 or more, the refit follows those and lands nearer the true pose."""
-    from rescue_vslam.params.slam import load_params
+    from rescue_vslam.params.loader import load_params
     from rescue_vslam.slam.timing import StageTimers
     from rescue_vslam.slam.tracking import Tracker
     rng = np.random.default_rng(seed)

@@ -1,7 +1,7 @@
 import pytest
 
 from rescue_vslam.errors import InputError
-from rescue_vslam.params.slam import KEYS, load_params
+from rescue_vslam.params.loader import SLAM_KEYS as KEYS, load_params
 
 
 def test_defaults_have_every_key():

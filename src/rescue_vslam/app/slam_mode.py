@@ -14,7 +14,7 @@ from rescue_vslam.slam.camera import load_calibration, scale_for_size
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.evaluation import ate, evaluate_against_kitti, read_kitti_poses
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
-from rescue_vslam.params.slam import load_params
+from rescue_vslam.params.loader import load_params
 from rescue_vslam.slam.place_recognition import vocabulary_for
 from rescue_vslam.viz.trajectory_plot import plot_top_view
 from rescue_vslam.io.sources import FrameSource

@@ -8,5 +8,6 @@ and writing its files is the application's (:mod:`rescue_vslam.app.slam_mode`).
 """
 
 from rescue_vslam.slam.camera import PinholeCamera, load_calibration  # noqa: F401
-from rescue_vslam.params.slam import SlamParams, load_params  # noqa: F401
+from rescue_vslam.params.loader import load_params  # noqa: F401
+from rescue_vslam.params.schema import SlamParams  # noqa: F401
 from rescue_vslam.slam.system import SlamSystem, TrackingState  # noqa: F401

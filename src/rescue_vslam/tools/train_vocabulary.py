@@ -24,7 +24,7 @@ from typing import List
 import cv2
 import numpy as np
 
-from rescue_vslam.params.slam import load_params
+from rescue_vslam.params.loader import load_params
 from rescue_vslam.slam.place_recognition import idf_over, shipped_vocabulary, train_vocabulary
 
 
