@@ -6,7 +6,7 @@ import yaml
 from hypothesis import given, strategies as st
 
 from rescue_vslam.errors import InputError
-from rescue_vslam.params.loader import KEYS, load_config, load_section
+from rescue_vslam.params.loader import KEYS, SLAM_KEYS, load_config, load_section
 from rescue_vslam.params.schema import (DEFAULTS_FILES, NODE_SECTIONS, Config, SlamNodeParams,
                                         SlamParams, render_defaults_file)
 from rescue_vslam.paths import package_file
@@ -208,6 +208,9 @@ def test_ros_params_defaults_types_and_unknown_names():
     for private in ({"min_conf": 0.5}, {"config": "c.yaml"}):
         with pytest.raises(InputError, match="unknown"):
             ros_params.check_params("/camera_node", "camera_node", private)
+    ros_params.check_params("/slam_node", "slam_node", {"orb_features": 1000}, SLAM_KEYS)
+    with pytest.raises(InputError, match="^parameter /slam_node/config: unknown"):
+        ros_params.check_params("/slam_node", "slam_node", {"config": "c.yaml"}, SLAM_KEYS)
 
 
 def test_ros_library_config_names_the_parameter(tmp_path):

@@ -51,11 +51,12 @@ def check_params(node: str, section: str, private: Mapping[str, Any],
                  library_keys: Iterable[str] = ()) -> Section:
     """The node's own parameters (``section`` of config/ros.yaml, overridden by ``private``,
     the node's private params by name): a private param that is neither the section's, nor
-    one of ``library_keys`` (nor ``config`` where there are such) is an error, so a typo does
-    not pass silently."""
+    one of ``library_keys`` (nor ``config`` where those are the pipeline's) is an error, so a
+    typo does not pass silently."""
     cls = NODE_SECTIONS[section]
-    library_keys = tuple(library_keys)
-    known = set(cls.keys()) | set(library_keys) | ({CONFIG_PARAM} if library_keys else set())
+    library_keys = set(library_keys)
+    takes_config = bool(library_keys & set(LIBRARY_KEYS))
+    known = set(cls.keys()) | library_keys | ({CONFIG_PARAM} if takes_config else set())
     for name in sorted(private):
         if name not in known:
             raise InputError("parameter %s: unknown (known: %s)"
