@@ -1,11 +1,11 @@
 # One ranked person. detection_index refers to DetectionArray.detections.
 uint32 detection_index
 uint32 rank
-float32 score
+float64 score
 bool reachable
 # A* path cost in navigation cells (straight 1, diagonal sqrt 2); NaN when unreachable
-float32 path_length
-float32 pixel_distance
+float64 path_length
+float64 pixel_distance
 int32 target_row
 int32 target_col
 string sector
