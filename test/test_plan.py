@@ -95,7 +95,7 @@ def test_cost_field_on_demand(config, people, wall):
 
 
 def test_configured_start_pixel(config, people):
-    plan = plan_frame(people, W, H, config._replace(start_px=[10, 20]))
+    plan = plan_frame(people, W, H, config.replace(start_px=[10, 20]))
     assert plan.start_px == (10.0, 20.0)
     assert plan.start_cell == grid_cell(10, 20, W, H, 30, 30)
     assert plan.persons[0].pixel_distance == math.hypot(100 - 10, 300 - 20)
