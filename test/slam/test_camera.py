@@ -88,3 +88,26 @@ def test_project_unproject_round_trip(u, v, z):
     X = cam.unproject(np.array([[u, v]]), np.array([z]))
     assert X[0, 2] == pytest.approx(z)
     assert np.allclose(cam.project(X), [[u, v]], atol=1e-6)
+
+
+def test_the_one_projection_against_a_hand_computation():
+    """geometry.project: K (R X + t) divided by depth, for world points seen from a pose and
+    for points already in the camera frame; a depth below the bound divided as the bound."""
+    from rescue_vslam.slam.geometry import make_T, project
+    K4 = (500.0, 400.0, 320.0, 240.0)
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 deg about z
+    T_cw = make_T(R, [0.5, 0.0, 1.0])
+    X = np.array([[1.0, -2.0, 4.0],    # camera frame: (2 + 0.5, 1, 4 + 1) = (2.5, 1, 5)
+                  [0.0, 0.0, -1.0]])   # camera frame: (0.5, 0, 0), on the camera's plane
+    uv, z = project(X, K4, T_cw)
+    assert z.tolist() == [5.0, 0.0]
+    assert uv[0].tolist() == [500.0 * 2.5 / 5.0 + 320.0, 400.0 * 1.0 / 5.0 + 240.0]  # 570, 320
+    assert uv[1].tolist() == [500.0 * 0.5 / 1e-9 + 320.0, 240.0]  # divided as min_depth
+    behind = np.array([[1.0, 2.0, -2.0]])
+    uv_b, z_b = project(behind, K4, min_depth=None)
+    assert z_b.tolist() == [-2.0] and uv_b.tolist() == [[320.0 - 250.0, 240.0 - 400.0]]
+    assert project(behind, K4, min_depth=0.5)[0].tolist() == [[320.0 + 1000.0, 240.0 + 1600.0]]
+    cam = PinholeCamera(*K4)
+    assert cam.project(X[:1] @ R.T + [0.5, 0.0, 1.0]).tolist() == [uv[0].tolist()]
+    empty_uv, empty_z = project(np.zeros((0, 3)), K4, T_cw)
+    assert empty_uv.shape == (0, 2) and empty_z.shape == (0,)

@@ -10,7 +10,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 from scipy.optimize import least_squares
 
-from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, rigid, so3_exp
+from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, project, rigid, so3_exp
 
 CHI2_2D = 5.991
 
@@ -124,11 +124,10 @@ def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
     R = T_cw[obs_kf, :3, :3]
     t = T_cw[obs_kf, :3, 3]
     Xc = np.einsum("nij,nj->ni", R, points[obs_pt]) + t
-    z = Xc[:, 2]
-    zs = np.where(np.abs(z) < 1e-9, 1e-9, z)
-    u = K[0] * Xc[:, 0] / zs + K[2]
-    v = K[1] * Xc[:, 1] / zs + K[3]
-    e2 = ((u - obs_uv[:, 0]) ** 2 + (v - obs_uv[:, 1]) ** 2) / obs_sigma ** 2
+    d, z = project(Xc, K)
+    d -= obs_uv
+    d *= d
+    e2 = (d[:, 0] + d[:, 1]) / obs_sigma ** 2
     return e2, z
 
 
@@ -185,6 +184,8 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
             Pc = Xi @ R.T + t
             z = np.maximum(Pc[:, 2], 1e-6)
             iz = 1.0 / z
+            # the projection through the inverse depth the Jacobians need as well: one
+            # division for both (geometry.project here costs a third more per iteration)
             ru = (fx * Pc[:, 0] * iz + cx - uvi[:, 0]) * wi
             rv = (fy * Pc[:, 1] * iz + cy - uvi[:, 1]) * wi
             e2 = ru * ru + rv * rv
@@ -201,11 +202,10 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
             R, t = Rx @ R, Rx @ t + step[3:]
             if np.abs(step).max() < 1e-7:
                 break
-        Pc = X @ R.T + t
-        z = Pc[:, 2]
-        zs = np.where(z > 1e-6, z, 1e-6)
-        e2 = (((fx * Pc[:, 0] / zs + cx - uv[:, 0]) ** 2 + (fy * Pc[:, 1] / zs + cy - uv[:, 1]) ** 2)
-              * inv_sigma ** 2)
+        d, z = project(X @ R.T + t, K, min_depth=1e-6)
+        d -= uv
+        d *= d
+        e2 = (d[:, 0] + d[:, 1]) * inv_sigma ** 2
         inlier = (e2 < CHI2_2D) & (z > 0)
     return make_T(nearest_rotation(R), t), inlier
 

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from rescue_vslam.errors import InputError
+from rescue_vslam.slam.geometry import project
 
 
 class PinholeCamera:
@@ -23,6 +24,7 @@ class PinholeCamera:
         self.height = None if height is None else int(height)
         d = np.zeros(5) if dist is None else np.asarray(dist, dtype=np.float64).ravel()
         self.dist = d
+        self.K4 = (self.fx, self.fy, self.cx, self.cy)
         self.K = np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
         self.K_inv = np.linalg.inv(self.K)
 
@@ -31,10 +33,9 @@ class PinholeCamera:
         return bool(np.any(np.abs(self.dist) > 0))
 
     def project(self, points_cam: np.ndarray) -> np.ndarray:
-        """(N, 3) points in the camera frame -> (N, 2) ideal (undistorted) pixels."""
-        p = np.asarray(points_cam, dtype=np.float64)
-        z = p[:, 2]
-        return np.stack([self.fx * p[:, 0] / z + self.cx, self.fy * p[:, 1] / z + self.cy], axis=1)
+        """(N, 3) points in the camera frame -> (N, 2) ideal (undistorted) pixels
+        (:func:`geometry.project`, every depth divided as it is)."""
+        return project(np.asarray(points_cam, dtype=np.float64), self.K4, min_depth=None)[0]
 
     def unproject(self, pixels: np.ndarray, depth: Optional[np.ndarray] = None) -> np.ndarray:
         """(N, 2) ideal pixels (and depths, default 1) -> (N, 3) points in the camera frame."""

@@ -1,6 +1,7 @@
-"""Rigid and similarity transforms, SO(3) exp/log, triangulation, Umeyama alignment."""
+"""Rigid and similarity transforms, SO(3) exp/log, the pinhole projection, triangulation,
+Umeyama alignment."""
 
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -85,6 +86,29 @@ def transform(T: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def camera_centre(T_cw: np.ndarray) -> np.ndarray:
     return -T_cw[:3, :3].T @ T_cw[:3, 3]
+
+
+def project(points: np.ndarray, K4: Tuple[float, float, float, float],
+            T_cw: Optional[np.ndarray] = None, min_depth: Optional[float] = 1e-9
+            ) -> Tuple[np.ndarray, np.ndarray]:
+    """The pinhole projection K (R X + t), divided by depth, of (N, 3) points: world points
+    seen from the pose ``T_cw`` (world -> camera, 4x4), or points already in the camera frame
+    when ``T_cw`` is None. ``K4``: (fx, fy, cx, cy). Returns the ideal pixels (N, 2) and the
+    depths z (N,). A depth below ``min_depth`` is divided as ``min_depth`` (the caller masks
+    those points by z); None divides by z as it is (behind the camera too).
+
+    The one place the projection is written out (but for the Gauss-Newton residual of
+    ``bundle_adjustment.optimise_pose``, which goes through the inverse depth its Jacobians
+    need), vectorised: a column at a time into one array (cheaper than ``np.c_`` or
+    ``np.stack``), the depth bounded by ``np.maximum`` (a third of ``np.where``'s cost)."""
+    fx, fy, cx, cy = K4
+    Xc = points if T_cw is None else points @ T_cw[:3, :3].T + T_cw[:3, 3]
+    z = Xc[:, 2]
+    zs = z if min_depth is None else np.maximum(z, min_depth)
+    uv = np.empty((len(Xc), 2))
+    uv[:, 0] = fx * Xc[:, 0] / zs + cx
+    uv[:, 1] = fy * Xc[:, 1] / zs + cy
+    return uv, z
 
 
 def triangulate(P1: np.ndarray, P2: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:

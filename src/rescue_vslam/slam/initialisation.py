@@ -9,7 +9,8 @@ import numpy as np
 
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, match_knn_ratio
-from rescue_vslam.slam.geometry import make_T, parallax_deg, rotation_angle_deg, triangulate
+from rescue_vslam.slam.geometry import (make_T, parallax_deg, project, rotation_angle_deg,
+                                        triangulate)
 
 
 FEW_MODEL_INLIERS = "too few inliers of any two-view model"
@@ -76,12 +77,11 @@ def check_motion(R: np.ndarray, t: np.ndarray, K: np.ndarray, p1: np.ndarray, p2
     X = triangulate(np.c_[np.eye(3), np.zeros(3)], np.c_[R, t], n1, n2)
     finite = np.all(np.isfinite(X), axis=1)
     X = np.where(finite[:, None], X, 0.0)
-    z1 = X[:, 2]
-    X2 = X @ R.T + t
-    z2 = X2[:, 2]
+    K4 = (K[0, 0], K[1, 1], K[0, 2], K[1, 2])
     with np.errstate(divide="ignore", invalid="ignore"):
-        u1 = (X @ K.T)[:, :2] / z1[:, None]
-        u2 = (X2 @ K.T)[:, :2] / z2[:, None]
+        # every depth divided as it is: a point behind a camera may still fit (see above)
+        u1, z1 = project(X, K4, min_depth=None)
+        u2, z2 = project(X @ R.T + t, K4, min_depth=None)
         e1 = np.sum((u1 - p1) ** 2, axis=1)
         e2 = np.sum((u2 - p2) ** 2, axis=1)
     c2 = -R.T @ t

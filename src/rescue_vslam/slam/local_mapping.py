@@ -12,7 +12,7 @@ import numpy as np
 
 from rescue_vslam.slam.bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
 from rescue_vslam.slam.camera import PinholeCamera
-from rescue_vslam.slam.geometry import parallax_deg, skew, triangulate
+from rescue_vslam.slam.geometry import parallax_deg, project, skew, triangulate
 from rescue_vslam.slam.keyframes import median_depth
 from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
 from rescue_vslam.slam.tracking import search_by_projection
@@ -141,16 +141,11 @@ class LocalMapper:
                             cam.unproject(nb.uv[i2])[:, :2])
             finite = np.all(np.isfinite(X), axis=1)
             X = np.where(finite[:, None], X, 0.0)
-            Xc1 = X @ R1.T + t1
-            Xc2 = X @ R2.T + t2
-            z1, z2 = Xc1[:, 2], Xc2[:, 2]
+            uv1, z1 = project(X, self.K4, kf.T_cw)
+            uv2, z2 = project(X, self.K4, nb.T_cw)
             good = finite & (z1 > 0) & (z2 > 0)
-            zz1 = np.where(good, z1, 1.0)
-            zz2 = np.where(good, z2, 1.0)
-            e1 = np.sum((np.c_[cam.fx * Xc1[:, 0] / zz1 + cam.cx, cam.fy * Xc1[:, 1] / zz1 + cam.cy]
-                         - kf.uv[i1]) ** 2, axis=1) / kf.sigma[i1] ** 2
-            e2 = np.sum((np.c_[cam.fx * Xc2[:, 0] / zz2 + cam.cx, cam.fy * Xc2[:, 1] / zz2 + cam.cy]
-                         - nb.uv[i2]) ** 2, axis=1) / nb.sigma[i2] ** 2
+            e1 = np.sum((uv1 - kf.uv[i1]) ** 2, axis=1) / kf.sigma[i1] ** 2
+            e2 = np.sum((uv2 - nb.uv[i2]) ** 2, axis=1) / nb.sigma[i2] ** 2
             par = parallax_deg(X, c1, c2)
             good &= (e1 < CHI2_2D) & (e2 < CHI2_2D) & (par > min_cos_par)
             # scale consistency (ORB-SLAM): distance ratio must agree with the octave ratio

@@ -11,20 +11,12 @@ import numpy as np
 from rescue_vslam.slam.bundle_adjustment import optimise_pose_graph, sim3_matrix, sim3_parts
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import match_knn_ratio
-from rescue_vslam.slam.geometry import inv_T, umeyama
+from rescue_vslam.slam.geometry import camera_centre, inv_T, project, umeyama
 from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
 from rescue_vslam.slam.place_recognition import KeyframeDatabase, Vocabulary
 from rescue_vslam.slam.tracking import search_by_projection
 
 CHI2_LOOP = 9.21
-
-
-def _project(T_cw: np.ndarray, X: np.ndarray, K4) -> Tuple[np.ndarray, np.ndarray]:
-    Xc = X @ T_cw[:3, :3].T + T_cw[:3, 3]
-    z = Xc[:, 2]
-    zs = np.where(z > 1e-9, z, 1e-9)
-    uv = np.c_[K4[0] * Xc[:, 0] / zs + K4[2], K4[1] * Xc[:, 1] / zs + K4[3]]
-    return uv, z
 
 
 def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np.ndarray,
@@ -41,11 +33,11 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
     def inliers(S):
         s, R, t = sim3_parts(S)
         Xl = (s * (P_cur @ R.T)) + t
-        uv1, z1 = _project(cand.T_cw, Xl, K4)
+        uv1, z1 = project(Xl, K4, cand.T_cw)
         Si = inv_sim3(S)
         si, Ri, ti = sim3_parts(Si)
         Xc = (si * (P_loop @ Ri.T)) + ti
-        uv2, z2 = _project(kf.T_cw, Xc, K4)
+        uv2, z2 = project(Xc, K4, kf.T_cw)
         e1 = np.sum((uv1 - cand.uv[idx_loop]) ** 2, axis=1) / s_loop
         e2 = np.sum((uv2 - kf.uv[idx_cur]) ** 2, axis=1) / s_cur
         return (e1 < CHI2_LOOP) & (e2 < CHI2_LOOP) & (z1 > 0) & (z2 > 0)
@@ -76,7 +68,7 @@ def inv_sim3(S: np.ndarray) -> np.ndarray:
 def se3_in_corrected_world(T_cw: np.ndarray, S: np.ndarray) -> np.ndarray:
     """Camera pose (world->camera, SE3) once the world is mapped by the similarity S."""
     s, Rs, ts = sim3_parts(S)
-    C = -T_cw[:3, :3].T @ T_cw[:3, 3]
+    C = camera_centre(T_cw)
     R_new = T_cw[:3, :3] @ Rs.T
     C_new = s * Rs @ C + ts
     T = np.eye(4)

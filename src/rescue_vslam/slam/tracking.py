@@ -12,7 +12,7 @@ import numpy as np
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, hamming, match_knn_ratio
-from rescue_vslam.slam.geometry import inv_T, rigid
+from rescue_vslam.slam.geometry import camera_centre, inv_T, project, rigid
 from rescue_vslam.slam.map import KeyFrame, Map
 
 
@@ -24,11 +24,10 @@ class TrackingState(enum.Enum):
 
 def project_points(pos: np.ndarray, T_cw: np.ndarray, camera: PinholeCamera
                    ) -> Tuple[np.ndarray, np.ndarray]:
-    Xc = pos @ T_cw[:3, :3].T + T_cw[:3, 3]
-    z = Xc[:, 2]
+    """The pixels of world points seen from ``T_cw``, and which of them are in front of the
+    camera (depth > 1e-3) and in the image; the others' pixels mean nothing."""
+    uv, z = project(pos, (camera.fx, camera.fy, camera.cx, camera.cy), T_cw, min_depth=1e-3)
     ok = z > 1e-3
-    uv = np.zeros((len(pos), 2))
-    uv[ok] = camera.project(Xc[ok])
     ok &= camera.in_image(uv)
     return uv, ok
 
@@ -47,7 +46,7 @@ def search_by_projection(frame: Frame, pids: np.ndarray, mp: Map, T_cw: np.ndarr
     # scale invariance (ORB-SLAM): only points whose distance fits their pyramid range, searched
     # at the pyramid level the distance predicts
     sf = frame.scale_factor
-    centre = -T_cw[:3, :3].T @ T_cw[:3, 3]
+    centre = camera_centre(T_cw)
     dist = np.linalg.norm(pos - centre, axis=1)
     dmax = mp.dmax[pids]
     finite = np.isfinite(dmax)
@@ -122,11 +121,11 @@ class Tracker:
         sig2 = frame.sigma[kidx] ** 2
         with self.timers.time("pose"):
             def n_inl(T):
-                Pc = X @ T[:3, :3].T + T[:3, 3]
-                z = np.maximum(Pc[:, 2], 1e-9)
-                e2 = ((self.K4[0] * Pc[:, 0] / z + self.K4[2] - uv[:, 0]) ** 2
-                      + (self.K4[1] * Pc[:, 1] / z + self.K4[3] - uv[:, 1]) ** 2) / sig2
-                return int(np.count_nonzero((e2 < 5.991) & (Pc[:, 2] > 0)))
+                d, z = project(X, self.K4, T)
+                d -= uv
+                d *= d
+                e2 = (d[:, 0] + d[:, 1]) / sig2
+                return int(np.count_nonzero((e2 < 5.991) & (z > 0)))
             rvec, _ = cv2.Rodrigues(T_pred[:3, :3])
             ok, rvec, tvec, inl = cv2.solvePnPRansac(
                 X, uv, self.camera.K, None, rvec.copy(), T_pred[:3, 3].copy().reshape(3, 1),
