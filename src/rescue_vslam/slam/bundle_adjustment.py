@@ -1,6 +1,7 @@
-"""Bundle adjustment through GTSAM (Levenberg-Marquardt, Huber robust cost):
-local BA of keyframe poses and points over a window, motion-only pose refinement (scipy
-least squares, Huber), and a Sim(3) pose graph for loop closure.
+"""Bundle adjustment: local BA of keyframe poses and points over a window through GTSAM
+(Levenberg-Marquardt, Huber robust cost), motion-only pose refinement (iteratively reweighted
+Gauss-Newton on the 6 pose parameters, Huber, numpy), and a Sim(3) pose graph for loop closure
+(GTSAM).
 
 ``local_ba_problem`` is plain arrays in, plain arrays out, so it can run in a worker process:
 GTSAM's optimiser holds the GIL, and a thread would stall tracking."""
@@ -8,7 +9,6 @@ GTSAM's optimiser holds the GIL, and a thread would stall tracking."""
 from typing import Dict, List, Tuple
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, project, rigid, so3_exp
 
@@ -251,91 +251,3 @@ def optimise_pose_graph(S_wc: Dict[int, np.ndarray], edges: List[Tuple[int, int,
     for k, i in keys.items():
         out[k] = np.asarray(result.atSimilarity3(i).matrix())
     return out
-
-
-# ---------------- local BA with scipy (sparse Jacobian, Huber) ----------------
-
-def local_ba_scipy(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
-                   obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
-                   K: Tuple[float, float, float, float], huber: float, iterations: int
-                   ) -> Tuple[np.ndarray, np.ndarray, float, float]:
-    """The same problem as :func:`local_ba_problem`, solved by ``scipy.optimize.least_squares``
-    (trust-region reflective, LSMR on the analytic sparse Jacobian, Huber loss)."""
-    from scipy.sparse import csr_matrix
-    fx, fy, cx, cy = K
-    n_kf, n_pt, n_obs = len(T_cw), len(points), len(obs_kf)
-    free = np.flatnonzero(~fixed)
-    pose_col = np.full(n_kf, -1, dtype=np.int64)
-    pose_col[free] = np.arange(len(free)) * 6
-    n_pose_par = 6 * len(free)
-    R0 = T_cw[:, :3, :3]
-    t0 = T_cw[:, :3, 3]
-    w = 1.0 / obs_sigma
-    ok_free = pose_col[obs_kf] >= 0
-
-    def unpack(x):
-        dp = x[:n_pose_par].reshape(-1, 6)
-        R = R0.copy()
-        t = t0.copy()
-        for a, i in enumerate(free.tolist()):
-            Rx = so3_exp(dp[a, :3])
-            R[i] = Rx @ R0[i]
-            t[i] = Rx @ t0[i] + dp[a, 3:]
-        X = x[n_pose_par:].reshape(-1, 3)
-        return R, t, X
-
-    def cam_points(x):
-        R, t, X = unpack(x)
-        Xc = np.einsum("nij,nj->ni", R[obs_kf], X[obs_pt]) + t[obs_kf]
-        return R, t, X, Xc
-
-    def fun(x):
-        _, _, _, Xc = cam_points(x)
-        z = np.where(np.abs(Xc[:, 2]) < 1e-6, 1e-6, Xc[:, 2])
-        ru = (fx * Xc[:, 0] / z + cx - obs_uv[:, 0]) * w
-        rv = (fy * Xc[:, 1] / z + cy - obs_uv[:, 1]) * w
-        return np.concatenate([ru, rv])
-
-    rows_u = np.arange(n_obs)
-    rows_v = rows_u + n_obs
-    pc = pose_col[obs_kf]
-    fr = np.flatnonzero(ok_free)
-    pt_col = n_pose_par + 3 * obs_pt
-    # sparsity pattern: per row 6 pose entries (free poses only) then 3 point entries
-    r_pose = np.concatenate([np.repeat(rows_u[fr], 6), np.repeat(rows_v[fr], 6)])
-    c_pose = np.concatenate([(pc[fr, None] + np.arange(6)).ravel()] * 2)
-    r_pt = np.concatenate([np.repeat(rows_u, 3), np.repeat(rows_v, 3)])
-    c_pt = np.concatenate([(pt_col[:, None] + np.arange(3)).ravel()] * 2)
-    rows = np.concatenate([r_pose, r_pt])
-    cols = np.concatenate([c_pose, c_pt])
-    shape = (2 * n_obs, n_pose_par + 3 * n_pt)
-
-    def jac(x):
-        R, t, X, Xc = cam_points(x)
-        z = np.where(np.abs(Xc[:, 2]) < 1e-6, 1e-6, Xc[:, 2])
-        iz, iz2 = 1.0 / z, 1.0 / (z * z)
-        zero = np.zeros(n_obs)
-        du = np.stack([fx * iz, zero, -fx * Xc[:, 0] * iz2], axis=1) * w[:, None]
-        dv = np.stack([zero, fy * iz, -fy * Xc[:, 1] * iz2], axis=1) * w[:, None]
-        # pose (left perturbation): dXc/dw = -[Xc - v]x ~ -[Xc]x at the current linearisation
-        P = Xc[fr]
-        ju_pose = np.concatenate([np.cross(P, du[fr]), du[fr]], axis=1)
-        jv_pose = np.concatenate([np.cross(P, dv[fr]), dv[fr]], axis=1)
-        Rk = R[obs_kf]
-        ju_pt = np.einsum("ni,nij->nj", du, Rk)
-        jv_pt = np.einsum("ni,nij->nj", dv, Rk)
-        data = np.concatenate([ju_pose.ravel(), jv_pose.ravel(), ju_pt.ravel(), jv_pt.ravel()])
-        return csr_matrix((data, (rows, cols)), shape=shape)
-
-    x0 = np.concatenate([np.zeros(n_pose_par), points.ravel()])
-    r0 = fun(x0)
-    e0 = 0.5 * float(np.sum(r0 ** 2))
-    res = least_squares(fun, x0, jac=jac, loss="huber", f_scale=huber, method="trf",
-                        tr_solver="lsmr", x_scale="jac", max_nfev=iterations + 1,
-                        ftol=1e-4, xtol=1e-6)
-    R, t, X = unpack(res.x)
-    poses = np.tile(np.eye(4), (n_kf, 1, 1))
-    poses[:, :3, :3] = R
-    poses[:, :3, 3] = t
-    e1 = 0.5 * float(np.sum(fun(res.x) ** 2))
-    return poses, X, e0, e1
