@@ -10,7 +10,8 @@ from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
 from rescue_vslam.slam.geometry import skew
-from rescue_vslam.slam.local_mapping import BackgroundBa, search_for_triangulation
+from rescue_vslam.slam.background_ba import BackgroundBa
+from rescue_vslam.slam.local_mapping import search_for_triangulation
 from rescue_vslam.app.slam_mode import prefetched_frames
 from rescue_vslam.slam.timing import limit_blas_threads
 from slam_helpers import pose_from_rotvec
@@ -203,15 +204,20 @@ def test_pose_refit_ignores_points_seen_by_two_keyframes(seed):
     assert tracker._refit_to_seasoned(frame, T_all, pids, kidx) is T_all
 
 
-def test_a_started_ba_worker_given_to_the_system_is_used_and_closed_with_it():
+def test_a_started_ba_worker_given_to_the_system_is_used_and_closed_with_it(monkeypatch):
     """slam_node starts the BA worker before images come and hands it to the system."""
+    import rescue_vslam.slam.background_ba as background_ba
     from rescue_vslam.slam import SlamSystem, load_params
-    from rescue_vslam.slam.ba_worker import BaWorker
+    from rescue_vslam.slam.background_ba import BaWorker
     from rescue_vslam.slam.camera import PinholeCamera
     cam = PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480)
     worker = BaWorker()
+
+    def no_second_worker():
+        raise AssertionError("the system started a worker of its own")
+
+    monkeypatch.setattr(background_ba, "BaWorker", no_second_worker)
     system = SlamSystem(cam, load_params(overrides={"threaded": True}), ba_worker=worker)
-    assert system.executor is worker
     worker.call("ping")  # raises if the worker is gone
     assert worker.proc.poll() is None
     system.close()

@@ -1,15 +1,16 @@
 """Local mapping for each new keyframe: BoW vector, culling of doubtful recent points, new
 points from an epipolar-guided search against covisible keyframes (parallax, reprojection and
 scale checks), fusion of neighbours' points, local bundle adjustment over a sliding window
-(GTSAM, Huber; when threaded, pipelined: solved in the worker process while tracking goes on
-and applied at a fixed later frame), and culling of redundant keyframes."""
+(GTSAM, Huber; when threaded, pipelined by :mod:`background_ba`: solved in the worker process
+while tracking goes on and applied at a fixed later frame), and culling of redundant
+keyframes."""
 
-from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Optional
 
 import cv2
 import numpy as np
 
+from rescue_vslam.slam.background_ba import BackgroundBa, BaJob
 from rescue_vslam.slam.bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.geometry import parallax_deg, project, skew, triangulate
@@ -49,7 +50,11 @@ def search_for_triangulation(kf1, kf2, free1: np.ndarray, free2: np.ndarray, F: 
 
 class LocalMapper:
     def __init__(self, camera: PinholeCamera, mp: Map, params, timers, vocabulary=None,
-                 database=None, ba_runner: Optional[Callable] = None) -> None:
+                 database=None, ba_runner: Optional[Callable] = None,
+                 background: Optional[BackgroundBa] = None) -> None:
+        """``ba_runner``: what solves a BA problem (``local_ba_problem``'s arguments in, its
+        result out), default ``local_ba_problem`` in this thread; ``background``: the
+        pipelined BA of a threaded system, which then gets each keyframe's local BA."""
         self.camera = camera
         self.map = mp
         self.p = params
@@ -61,7 +66,7 @@ class LocalMapper:
         self.recent_points = []  # type: List[np.ndarray]
         self.protected = set()  # type: set
         self.n_ba = 0
-        self.background = None  # type: Optional[BackgroundBa]
+        self.background = background
 
     # ---- the whole step ----
     def process(self, kf: KeyFrame, run_ba: bool = True) -> None:
@@ -80,8 +85,7 @@ class LocalMapper:
             if self.background is not None:
                 job = self.prepare_ba(kf)
                 if job is not None:
-                    self.background.submit(job, self.solve_ba,
-                                           kf.frame_index + 1 + self.p.ba_apply_delay_frames)
+                    self.background.start(job, kf.frame_index)
             else:
                 self.local_ba(kf)
         with mp.lock:
@@ -248,7 +252,7 @@ class LocalMapper:
         return kfs, fixed, pts, poses, obs_kf, obs_pt, obs_idx, uv, sigma
 
     def prepare_ba(self, kf: KeyFrame, all_keyframes: bool = False,
-                   iterations: Optional[int] = None) -> Optional["BaJob"]:
+                   iterations: Optional[int] = None) -> Optional[BaJob]:
         """The BA problem around ``kf`` (the whole map when ``all_keyframes``), copied out of
         the map; None when there is nothing to optimise."""
         mp = self.map
@@ -262,11 +266,11 @@ class LocalMapper:
                     self.p.ba_first_pass_iterations, self.p.ba_min_relative_decrease)
             return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
-    def solve_ba(self, job: "BaJob"):
+    def solve_ba(self, job: BaJob):
         with self.timers.time("local_ba"):
             return self.ba_runner(*job.args)
 
-    def apply_ba(self, job: "BaJob", result) -> None:
+    def apply_ba(self, job: BaJob, result) -> None:
         """Optimised poses and points back into the map (those still there), and the
         observations BA found to be outliers removed."""
         mp = self.map
@@ -300,12 +304,8 @@ class LocalMapper:
 
     def finish_background_ba(self) -> None:
         """Wait for the BA started at the previous keyframe and apply it."""
-        if self.background is None:
-            return
-        with self.timers.time("wait_for_ba"):
-            done = self.background.collect()
-        if done is not None:
-            self.apply_ba(*done)
+        if self.background is not None:
+            self.background.finish(self.apply_ba)
 
     # ---- keyframes ----
     def cull_keyframes(self, kf: KeyFrame) -> None:
@@ -326,48 +326,3 @@ class LocalMapper:
                 mp.set_bad(nb, parents[0])
                 if self.database is not None:
                     self.database.erase(nb.id)
-
-
-class BaJob:
-    """One BA problem copied out of the map, and what is needed to put its result back."""
-
-    def __init__(self, kfs, pts, obs_idx, args, version) -> None:
-        self.kfs, self.pts, self.obs_idx = kfs, pts, obs_idx
-        self.args, self.version = args, version  # args: local_ba_problem's, fixed flags included
-
-
-class BackgroundBa:
-    """Local BA pipelined with mapping: the problem of keyframe n is taken from the map right
-    after n is mapped and solved on a thread of its own (the optimiser in the worker process)
-    while tracking goes on; its result goes back into the map at its due frame, or when
-    keyframe n+1 is mapped if that comes first (waiting there if it is not done yet). Results
-    are applied at fixed points of the sequence, so a run does not depend on thread timing."""
-
-    def __init__(self) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="local-ba")
-        self._pending = None  # type: Optional[tuple]
-        self.due_frame = -1
-
-    def submit(self, job: BaJob, solve: Callable, due_frame: int = -1) -> None:
-        if self._pending is not None:
-            raise RuntimeError("a local BA is already pending")
-        self._pending = (job, self._pool.submit(solve, job))
-        self.due_frame = due_frame
-
-    def due(self, frame_index: int) -> bool:
-        return self._pending is not None and frame_index >= self.due_frame
-
-    def idle(self) -> bool:
-        return self._pending is None or self._pending[1].done()
-
-    def collect(self) -> Optional[tuple]:
-        """(job, result) of the pending BA once it is done (its error re-raised), or None."""
-        if self._pending is None:
-            return None
-        job, future = self._pending
-        self._pending = None
-        return job, future.result()
-
-    def close(self) -> None:
-        self._pending = None
-        self._pool.shutdown(wait=True)

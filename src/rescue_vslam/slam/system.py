@@ -1,7 +1,8 @@
 """The SLAM system. Tracking and local mapping in the caller's thread; with ``threaded``,
-local bundle adjustment runs in a worker process fed by a background thread (GTSAM holds the
-GIL while it optimises, so in a thread it would stall tracking), and callers may extract the
-next image's features in another thread (:meth:`extract`; OpenCV releases the GIL).
+local bundle adjustment runs in a worker process fed by a background thread
+(:mod:`background_ba`: GTSAM holds the GIL while it optimises, so in a thread it would stall
+tracking), and callers may extract the next image's features in another thread
+(:meth:`extract`; OpenCV releases the GIL).
 ``local_mapping_thread`` moves local mapping and loop closing into a thread of their own as
 well. ``threaded: false`` runs everything in the caller's thread, step by step, for
 deterministic tests."""
@@ -12,14 +13,14 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from rescue_vslam.slam.ba_worker import BaWorker
+from rescue_vslam.slam.background_ba import BackgroundBa, BaWorker
 from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, OrbExtractor
 from rescue_vslam.slam.geometry import inv_T, motion_per_frame
 from rescue_vslam.slam.initialisation import Initialiser
 from rescue_vslam.slam.keyframes import KeyframePolicy, median_depth
-from rescue_vslam.slam.local_mapping import BackgroundBa, LocalMapper
+from rescue_vslam.slam.local_mapping import LocalMapper
 from rescue_vslam.slam.loop_closure import LoopCloser
 from rescue_vslam.slam.map import KeyFrame, Map
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
@@ -51,16 +52,9 @@ class SlamSystem:
         else:
             check_vocabulary_patch(vocabulary, params.orb_patch_size)
         self.vocabulary = vocabulary
-        self.executor = None  # type: Optional[BaWorker]
-        self.ba_runner = None
-        if params.threaded:
-            self.executor = ba_worker if ba_worker is not None else BaWorker()
-            self.ba_runner = self.executor
-        elif ba_worker is not None:
-            ba_worker.close()
+        # the pipelined local BA and its worker process (threaded only; kept over resets)
+        self.background = BackgroundBa.for_system(params, ba_worker, self.timers)
         self._new_map()
-        if params.threaded:
-            self.mapper.background = BackgroundBa()
         self.states = []  # type: List[str]
         self.relocalisations = []  # type: List[int]
         self.resets = []  # type: List[int]  # frames at which a young map was dropped
@@ -84,11 +78,9 @@ class SlamSystem:
         self.initialiser = Initialiser(camera, p)
         self.tracker = Tracker(camera, self.map, p, self.timers)
         self.policy = KeyframePolicy(p)
-        old_mapper = getattr(self, "mapper", None)
+        bg = self.background
         self.mapper = LocalMapper(camera, self.map, p, self.timers, self.vocabulary,
-                                  self.database, self.ba_runner)
-        if old_mapper is not None:
-            self.mapper.background = old_mapper.background  # the BA thread carries on
+                                  self.database, bg.run if bg is not None else None, bg)
         self.loop_closer = LoopCloser(camera, self.map, p, self.timers, self.vocabulary,
                                       self.database, self.seed) if p.loop_closure else None
         self.state = TrackingState.INITIALISING
@@ -106,9 +98,8 @@ class SlamSystem:
         such a map is more likely wrong than worth finding again). Its poses go with it."""
         if self._thread is not None:
             self._queue.join()
-        bg = self.mapper.background
-        if bg is not None:
-            bg.collect()  # the pending BA is for the old map: waited for, not applied
+        if self.background is not None:
+            self.background.discard()  # the pending BA is for the old map
         self._new_map()
 
     # ---- background work ----
@@ -158,11 +149,10 @@ class SlamSystem:
         if self._error is not None:
             raise self._error
         self.n_frames += 1
-        bg = self.mapper.background
-        if bg is not None and self._thread is None and bg.due(frame.index):
+        if self.background is not None and self._thread is None:
             # the previous keyframe's BA goes into the map at its fixed frame (with a mapping
             # thread, that thread applies it when it maps the next keyframe)
-            self.mapper.finish_background_ba()
+            self.background.apply_if_due(frame.index, self.mapper.apply_ba)
         ok = False
         reset = False
         if self.state == TrackingState.INITIALISING:
@@ -365,9 +355,8 @@ class SlamSystem:
             self.global_ba()
         if self._error is None and self.p.final_frame_refinement:
             self.refine_frame_poses()
-        if self.executor is not None:
-            self.executor.close()
-            self.executor = None
+        if self.background is not None:
+            self.background.close()  # the worker process too
         if self._error is not None:
             raise self._error
 
@@ -404,16 +393,13 @@ class SlamSystem:
         return n
 
     def _stop_background_ba(self) -> None:
-        bg = self.mapper.background
-        if bg is not None:
+        """The last pipelined BA into the map (unless a run failed); its worker process stays
+        for the final global BA."""
+        if self.background is not None:
             try:
-                if self._error is None:
-                    self.mapper.finish_background_ba()
-            except Exception as exc:  # surfaced below, like the mapping thread's errors
+                self.background.stop(self.mapper.apply_ba if self._error is None else None)
+            except Exception as exc:  # surfaced by finish(), like the mapping thread's errors
                 self._error = exc
-            finally:
-                bg.close()
-                self.mapper.background = None
 
     def close(self) -> None:
         """Stop the background work (also after an error); never raises."""
@@ -421,12 +407,8 @@ class SlamSystem:
             self._queue.put(None)
             self._thread.join(timeout=30)
             self._thread = None
-        if self.mapper.background is not None:
-            self.mapper.background.close()
-            self.mapper.background = None
-        if self.executor is not None:
-            self.executor.close()
-            self.executor = None
+        if self.background is not None:
+            self.background.close()
 
     def trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
         """(frame index, timestamp, camera-to-world 4x4) of every frame with a pose, with the
