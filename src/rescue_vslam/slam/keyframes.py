@@ -12,23 +12,13 @@ from rescue_vslam.slam.geometry import camera_centre, rotation_angle_deg
 from rescue_vslam.slam.map import KeyFrame, Map
 
 
-def median_depth(kf: KeyFrame, mp: Map) -> float:
-    pids = kf.valid_points()
-    pids = pids[mp.alive[pids]]
-    if len(pids) == 0:
-        return 1.0
-    z = mp.pos[pids] @ kf.T_cw[2, :3] + kf.T_cw[2, 3]
-    z = z[z > 0]
-    return float(np.median(z)) if len(z) else 1.0
-
-
 class KeyframePolicy:
     def __init__(self, params) -> None:
         self.p = params
         self.last_depth = 1.0
 
     def on_new_keyframe(self, kf: KeyFrame, mp: Map) -> None:
-        self.last_depth = median_depth(kf, mp)
+        self.last_depth = mp.median_depth(kf)
 
     def reasons(self, frame: Frame, last_kf: KeyFrame, reference: Optional[KeyFrame], mp: Map,
                 n_tracked: int, mapper_idle: bool, queued: int = 0) -> list:

@@ -14,7 +14,6 @@ from rescue_vslam.slam.background_ba import BackgroundBa, BaJob
 from rescue_vslam.slam.bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.geometry import parallax_deg, project, skew, triangulate
-from rescue_vslam.slam.keyframes import median_depth
 from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
 from rescue_vslam.slam.tracking import search_by_projection
 
@@ -124,7 +123,7 @@ class LocalMapper:
         for nb in neighbours:
             c2 = nb.centre
             baseline = float(np.linalg.norm(c2 - c1))
-            if baseline / max(median_depth(nb, mp), 1e-9) < 0.01:
+            if baseline / max(mp.median_depth(nb), 1e-9) < 0.01:
                 continue
             f1 = np.flatnonzero(kf.point_ids < 0)
             f2 = np.flatnonzero(nb.point_ids < 0)
@@ -266,9 +265,9 @@ class LocalMapper:
                     self.p.ba_first_pass_iterations, self.p.ba_min_relative_decrease)
             return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
-    def solve_ba(self, job: BaJob):
+    def solve_ba(self, job: BaJob, runner: Optional[Callable] = None):
         with self.timers.time("local_ba"):
-            return self.ba_runner(*job.args)
+            return (runner or self.ba_runner)(*job.args)
 
     def apply_ba(self, job: BaJob, result) -> None:
         """Optimised poses and points back into the map (those still there), and the
@@ -296,11 +295,15 @@ class LocalMapper:
                 if mp.alive[pid] and mp.obs[pid].get(k.id) == job.obs_idx[b]:
                     mp.erase_observation(pid, k)
 
-    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None
-                 ) -> None:
+    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None,
+                 runner: Optional[Callable] = None) -> None:
+        """The BA around ``kf`` (the whole map when ``all_keyframes``), solved and applied now.
+        ``runner`` solves it (``local_ba_problem``'s arguments in, its result out): by default
+        this mapper's ``ba_runner`` (the worker process when threaded); ``local_ba_problem``
+        itself solves it in this thread."""
         job = self.prepare_ba(kf, all_keyframes, iterations)
         if job is not None:
-            self.apply_ba(job, self.solve_ba(job))
+            self.apply_ba(job, self.solve_ba(job, runner))
 
     def finish_background_ba(self) -> None:
         """Wait for the BA started at the previous keyframe and apply it."""

@@ -1,8 +1,9 @@
 """The map: keyframes (features, pose, BoW) and map points (position, descriptor,
-observations), stored as growable arrays so tracking can project them vectorised."""
+observations), stored as growable arrays so tracking can project them vectorised; it builds
+itself from the two views of the initialisation (:meth:`Map.bootstrap`)."""
 
 import threading
-from typing import Dict, List, Optional
+from typing import Callable, Dict, List, NamedTuple, Optional
 
 import numpy as np
 
@@ -60,6 +61,14 @@ class KeyFrameView:
             from scipy.spatial import cKDTree
             self._tree = cKDTree(self.uv)
         return self._tree
+
+
+class Bootstrap(NamedTuple):
+    """What :meth:`Map.bootstrap` made."""
+    first: KeyFrame           # the first view's keyframe: the world origin
+    second: KeyFrame          # the second view's
+    point_ids: np.ndarray     # the points triangulated from the two views
+    n_alive: int              # those of them the two-view BA kept in the second keyframe
 
 
 class Map:
@@ -197,6 +206,56 @@ class Map:
 
     def alive_positions(self) -> np.ndarray:
         return self.pos[: self.n_points][self.alive[: self.n_points]].copy()
+
+    def median_depth(self, kf: KeyFrame) -> float:
+        """Median depth in ``kf`` of its alive points in front of it (1 when there are none)."""
+        pids = kf.valid_points()
+        pids = pids[self.alive[pids]]
+        if len(pids) == 0:
+            return 1.0
+        z = self.pos[pids] @ kf.T_cw[2, :3] + kf.T_cw[2, 3]
+        z = z[z > 0]
+        return float(np.median(z)) if len(z) else 1.0
+
+    # ---- the start ----
+    def bootstrap(self, first: Frame, second: Frame, T_cw: np.ndarray, points: np.ndarray,
+                  idx_first: np.ndarray, idx_second: np.ndarray,
+                  two_view_ba: Callable[[KeyFrame], None], depth: float, min_points: int
+                  ) -> Optional[Bootstrap]:
+        """The map from the two views of the initialisation: keyframes of ``first`` (the world
+        origin) and ``second`` (at ``T_cw``), and the triangulated ``points``, seen at keypoints
+        ``idx_first`` and ``idx_second``; then ``two_view_ba(second keyframe)`` (a full BA of
+        the two views) and the scale: every point, range and the second pose scaled so that the
+        first keyframe's median depth is ``depth``. None, and the keyframes and points dropped
+        again, when the BA left fewer than ``min_points`` of the second keyframe's points."""
+        with self.lock:
+            first.T_cw = np.eye(4)
+            second.T_cw = T_cw
+            kf0 = self.add_keyframe(first, first.T_cw)
+            kf1 = self.add_keyframe(second, second.T_cw)
+            ids = self.add_points(points, second.desc[idx_second], second.octave[idx_second],
+                                  kf1.id, kf1.centre)
+            self.first_kf[ids] = kf0.id
+            for pid, a, b in zip(ids.tolist(), idx_first.tolist(), idx_second.tolist()):
+                self.add_observation(pid, kf0, a)
+                self.add_observation(pid, kf1, b)
+        two_view_ba(kf1)
+        with self.lock:
+            alive = [k for k in kf1.valid_points() if self.alive[k]]
+            if len(alive) < min_points:
+                self.keyframes.clear()
+                self.alive[:] = False
+                return None
+            s = depth / self.median_depth(kf0)
+            n = self.n_points
+            self.pos[:n] *= s
+            self.dmax[:n] *= s
+            kf1.T_cw[:3, 3] *= s
+            # the two-view BA leaves the scale free (only the first keyframe is held) and has
+            # moved it to 0.08-0.65 of the map's size on KITTI copies: scaling the ranges from
+            # before it is not enough; they are taken again from the map as it is now
+            self.update_distance_range(np.flatnonzero(self.alive[:n]))
+        return Bootstrap(kf0, kf1, ids, len(alive))
 
     # ---- keyframes ----
     def add_keyframe(self, frame: Frame, T_cw: np.ndarray) -> KeyFrame:

@@ -19,7 +19,7 @@ from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, OrbExtractor
 from rescue_vslam.slam.geometry import inv_T, motion_per_frame
 from rescue_vslam.slam.initialisation import Initialiser
-from rescue_vslam.slam.keyframes import KeyframePolicy, median_depth
+from rescue_vslam.slam.keyframes import KeyframePolicy
 from rescue_vslam.slam.local_mapping import LocalMapper
 from rescue_vslam.slam.loop_closure import LoopCloser
 from rescue_vslam.slam.map import KeyFrame, Map
@@ -224,54 +224,19 @@ class SlamSystem:
             return False
         ref = self.initialiser.reference
         mp = self.map
+        target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
+        boot = mp.bootstrap(ref, frame, res.T_cw, res.points, res.idx_ref, res.idx_cur,
+                            self._two_view_ba, target, self.p.init_min_points // 2)
+        if boot is None:
+            self.initialiser.reset()
+            return False
+        kf0, kf1 = boot.first, boot.second
         with mp.lock:
-            ref.T_cw = np.eye(4)
-            frame.T_cw = res.T_cw
-            kf0 = mp.add_keyframe(ref, ref.T_cw)
-            kf1 = mp.add_keyframe(frame, frame.T_cw)
-            ids = mp.add_points(res.points, frame.desc[res.idx_cur], frame.octave[res.idx_cur],
-                                kf1.id, kf1.centre)
-            mp.first_kf[ids] = kf0.id
-            for pid, a, b in zip(ids.tolist(), res.idx_ref.tolist(), res.idx_cur.tolist()):
-                mp.add_observation(pid, kf0, a)
-                mp.add_observation(pid, kf1, b)
             for kf in (kf0, kf1):
                 kf.bow, kf.words = self.vocabulary.bow(kf.desc)
-        # a full BA of the two views (in this thread: nothing else runs yet)
-        self.mapper.ba_runner, runner = (lambda *a: local_ba_problem(*a)), self.mapper.ba_runner
-        try:
-            self.mapper.local_ba(kf1, all_keyframes=True, iterations=20)
-        finally:
-            self.mapper.ba_runner = runner
-        with mp.lock:
-            alive = [k for k in kf1.valid_points() if mp.alive[k]]
-            if len(alive) < self.p.init_min_points // 2:
-                mp.keyframes.clear()
-                mp.alive[:] = False
-                self.initialiser.reset()
-                return False
-            depth = median_depth(kf0, mp)
-            target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
-            s = target / depth
-            n = mp.n_points
-            mp.pos[:n] *= s
-            mp.dmax[:n] *= s
-            kf1.T_cw[:3, 3] *= s
-            # the two-view BA leaves the scale free (only the first keyframe is held) and has
-            # moved it to 0.08-0.65 of the map's size on KITTI copies: scaling the ranges from
-            # before it is not enough; they are taken again from the map as it is now
-            mp.update_distance_range(np.flatnonzero(mp.alive[:n]))
-            frame.T_cw = kf1.T_cw.copy()
-            frame.point_ids = kf1.point_ids.copy()
-            self.database.add(kf0.id, kf0.bow)
-            self.database.add(kf1.id, kf1.bow)
-            self.mapper.recent_points.append(ids)
-            self.tracker.last_frame = frame
-            self.tracker.reference = kf1
-            # the constant-velocity model starts from the two views' motion, spread over the
-            # frames between them: a prediction of no motion puts the first frame's search
-            # windows a whole step off (5 Hz KITTI copies: that frame posed at 6 % of its step)
-            self.tracker.velocity = motion_per_frame(kf1.T_cw, max(frame.index - ref.index, 1))
+                self.database.add(kf.id, kf.bow)
+            self.mapper.recent_points.append(boot.point_ids)
+            self.tracker.start_from(frame, kf0, kf1, boot.n_alive)
             self.last_kf = kf1
             self.policy.on_new_keyframe(kf1, mp)
             self.state = TrackingState.TRACKING
@@ -279,9 +244,12 @@ class SlamSystem:
             ref.ref_kf, ref.T_rel = kf0.id, np.eye(4)
             self.frames.append((ref.index, ref.timestamp, kf0.id, np.eye(4)))
             self._record(frame)
-            self.tracker.n_inliers = len(alive)
             self._pose_frames_seen_before_the_map(ref, frame, kf0, kf1)
         return True
+
+    def _two_view_ba(self, kf1: KeyFrame) -> None:
+        """A full BA of the map's two views, solved in this thread: nothing else runs yet."""
+        self.mapper.local_ba(kf1, all_keyframes=True, iterations=20, runner=local_ba_problem)
 
     def _pose_frames_seen_before_the_map(self, ref: Frame, cur: Frame, kf0: KeyFrame,
                                          kf1: KeyFrame) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 from rescue_vslam.slam.bundle_adjustment import optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, hamming, match_knn_ratio
-from rescue_vslam.slam.geometry import camera_centre, inv_T, project, rigid
+from rescue_vslam.slam.geometry import camera_centre, inv_T, motion_per_frame, project, rigid
 from rescue_vslam.slam.map import KeyFrame, Map
 
 
@@ -103,6 +103,22 @@ class Tracker:
         self.reference = None  # type: Optional[KeyFrame]
         self.n_inliers = 0
         self.ref_version = -1
+
+    def start_from(self, frame: Frame, first: KeyFrame, second: KeyFrame, n_inliers: int
+                   ) -> None:
+        """Tracking starts at ``frame``, the second view of a new map (``Map.bootstrap``):
+        the frame takes ``second``'s pose and points and is the last frame tracked, ``second``
+        is the reference keyframe, ``n_inliers`` the frame's inliers, and the constant-velocity
+        model starts from the two views' motion spread over the frames between them: a
+        prediction of no motion puts the next frame's search windows a whole step off (5 Hz
+        KITTI copies: that frame posed at 6 % of its step)."""
+        frame.T_cw = second.T_cw.copy()
+        frame.point_ids = second.point_ids.copy()
+        self.last_frame = frame
+        self.reference = second
+        self.velocity = motion_per_frame(second.T_cw @ inv_T(first.T_cw),
+                                         max(second.frame_index - first.frame_index, 1))
+        self.n_inliers = n_inliers
 
     # ---- pose refinement ----
     def _optimise(self, frame: Frame, T0: np.ndarray, pids: np.ndarray, kidx: np.ndarray
