@@ -15,8 +15,9 @@ def pose_from_rotvec(w, t):
     return make_T(so3_exp(np.asarray(w, dtype=float)), t)
 
 
-def run_system(seq, camera, **overrides):
-    """Run the SLAM system synchronously over a synthetic sequence."""
+def run_system(seq, camera, statuses=None, **overrides):
+    """Run the SLAM system synchronously over a synthetic sequence; ``statuses``: a list that
+    gets the system's status after each frame."""
     from rescue_vslam.slam import SlamSystem, load_params
     values = {"threaded": False}
     values.update(overrides)
@@ -24,6 +25,8 @@ def run_system(seq, camera, **overrides):
     try:
         for i, img in enumerate(seq.images):
             system.process(img, i / 10.0)
+            if statuses is not None:
+                statuses.append(system.status())
         system.finish()
     finally:
         system.close()

@@ -115,7 +115,7 @@ def test_a_threaded_system_applies_each_keyframes_ba_at_its_frame(straight_seq, 
         system.finish()
     finally:
         system.close()
-    init = system.init_frame
+    init = system.status().init_frame
     pipelined = [(at, kf) for at, kf in applied if at not in (init, "end")]
     assert len(pipelined) >= 3 and len(mapped) >= 4
     for at, kf in pipelined:

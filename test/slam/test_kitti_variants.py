@@ -163,9 +163,12 @@ def test_slam_refuses_the_wrong_two_view_model_of_dither_seed_11(tmp_path):
     summary = run_slam(paths["images"], paths["calib"], out_dir=None, gt=paths["poses"],
                        keep_system=True)
     gt = read_kitti_poses(paths["poses"])
-    kf0, kf1 = (summary["system"].map.keyframes[k] for k in (0, 1))
-    t_est = (kf1.T_cw @ inv_T(kf0.T_cw))[:3, 3]
-    t_gt = (inv_T(gt[kf1.frame_index]) @ gt[kf0.frame_index])[:3, 3]
+    # the first two keyframes: the first (never culled) and the one at the map's start
+    system = summary["system"]
+    pose = {i: T for i, _, T in system.trajectory()}
+    i0, i1 = system.keyframe_trajectory()[0][0], system.status().init_frame
+    t_est = (inv_T(pose[i1]) @ pose[i0])[:3, 3]
+    t_gt = (inv_T(gt[i1]) @ gt[i0])[:3, 3]
     cos = t_est @ t_gt / np.linalg.norm(t_est) / np.linalg.norm(t_gt)
     assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))) < 5.0
     assert summary["pose_ratio"] >= 0.9

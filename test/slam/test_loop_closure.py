@@ -23,10 +23,8 @@ def _return_frame(poses):
 
 def test_loop_detected_where_it_closes(loop_runs, loop_seq):
     system = loop_runs
-    assert system.n_loops >= 1
-    kf_cur, kf_old = system.map.loops[0]
-    cur = system.map.keyframes[kf_cur].frame_index
-    old = system.map.keyframes[kf_old].frame_index
+    assert system.status().loop_closures >= 1
+    cur, old = system.status().loop_pairs[0]  # frames of the two keyframes
     back = _return_frame(loop_seq.poses)
     assert back - 5 <= cur <= len(loop_seq.poses) - 1
     # the matched keyframe is near the start of the circle, in space
@@ -38,7 +36,7 @@ def test_loop_detected_where_it_closes(loop_runs, loop_seq):
 
 def test_drift_lower_with_loop_closure(loop_runs, loop_seq, synthetic_camera):
     without = run_system(loop_seq, synthetic_camera, orb_features=FEATURES, loop_closure=False)
-    assert without.n_loops == 0
+    assert without.status().loop_closures == 0
     ate_with, _ = trajectory_ate(loop_runs, loop_seq.poses)
     ate_without, _ = trajectory_ate(without, loop_seq.poses)
     print("loop ATE with closure %.4f, without %.4f" % (ate_with.rmse, ate_without.rmse))
@@ -57,5 +55,5 @@ def test_poses_stay_rigid_motions_over_a_long_run(loop_runs):
     frames), which put camera centres metres off while every projection stayed right."""
     system = loop_runs
     worst_frame = max(_off_so3(T) for _, _, T in system.trajectory())
-    worst_kf = max(_off_so3(kf.T_cw) for kf in system.map.good_keyframes())
+    worst_kf = max(_off_so3(T) for _, _, T in system.keyframe_trajectory())
     assert worst_frame < 1e-9 and worst_kf < 1e-9, (worst_frame, worst_kf)

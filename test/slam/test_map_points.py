@@ -116,29 +116,49 @@ def test_ranges_follow_the_map_when_the_two_view_ba_moves_its_scale(
         return poses, points * 0.1, e0, e1
 
     monkeypatch.setattr(system_module, "local_ba_problem", shrunk)
+    at_start = _spy_on_bootstrap(monkeypatch)
     system = SlamSystem(synthetic_camera, load_params(overrides={"threaded": False}))
     try:
         for i, img in enumerate(straight_seq.images[:12]):
             system.process(img, i / 10.0)
-            if system.init_frame is not None and i == system.init_frame:
-                mp = system.map
-                first = np.flatnonzero(mp.alive[: mp.n_points])
-                ratio = _range_ratio(mp, first)
-                assert len(ratio) > 100
-                assert np.allclose(ratio, 1.0, rtol=1e-9), np.median(ratio)
-        assert system.init_frame is not None and system.init_frame < 8
-        assert all(s == "TRACKING" for s in system.states[system.init_frame:]), system.states
+        assert len(at_start) == 1
+        ratio = at_start[0][1]  # the map as the start left it
+        assert len(ratio) > 100
+        assert np.allclose(ratio, 1.0, rtol=1e-9), np.median(ratio)
+        init = system.status().init_frame
+        assert init is not None and init < 8
+        states = system.state_history()
+        assert all(s == "TRACKING" for s in states[init:]), states
     finally:
         system.close()
 
 
-def test_ranges_follow_the_points_that_bundle_adjustment_moved(straight_seq, synthetic_camera):
+def _spy_on_bootstrap(monkeypatch):
+    """A list that gets (the map, the range ratios of its points) from every map started:
+    the map as Map.bootstrap leaves it, and the map a run works on from then on."""
+    from rescue_vslam.slam.map import Map
+    started = []
+    real = Map.bootstrap
+
+    def bootstrap(self, *args, **kwargs):
+        boot = real(self, *args, **kwargs)
+        if boot is not None:
+            started.append((self, _range_ratio(self, np.flatnonzero(self.alive[: self.n_points]))))
+        return boot
+
+    monkeypatch.setattr(Map, "bootstrap", bootstrap)
+    return started
+
+
+def test_ranges_follow_the_points_that_bundle_adjustment_moved(straight_seq, synthetic_camera,
+                                                               monkeypatch):
     """ORB-SLAM updates a point's distance range after every BA that moves it; at the end of a
     run each point's range is the one its reference keyframe's geometry gives."""
     from slam_helpers import run_system
+    started = _spy_on_bootstrap(monkeypatch)
     system = run_system(straight_seq, synthetic_camera)
-    mp = system.map
-    assert system.mapper.n_ba >= 3
+    mp = started[-1][0]  # the map the run ended with
+    assert system.status().bundle_adjustments >= 3
     ratio = _range_ratio(mp, np.flatnonzero(mp.alive[: mp.n_points]))
     assert len(ratio) > 300
     assert np.allclose(ratio, 1.0, rtol=1e-9), (np.min(ratio), np.max(ratio))

@@ -245,5 +245,5 @@ def test_every_bundle_adjustment_gets_the_configured_stop(straight_seq, syntheti
     monkeypatch.setattr(mapping_module, "local_ba_problem", spy(mapping_module.local_ba_problem))
     monkeypatch.setattr(system_module, "local_ba_problem", spy(system_module.local_ba_problem))
     system = run_system(straight_seq, synthetic_camera, ba_min_relative_decrease=0.0037)
-    assert len(seen) >= 5 and system.init_frame is not None
+    assert len(seen) >= 5 and system.status().init_frame is not None
     assert set(seen) == {0.0037}

@@ -55,18 +55,21 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     traj = system.trajectory()
     kfs = system.keyframe_trajectory()
     pts = system.map_points()
+    status = system.status()
     loop_s = t_loop - t_start
     summary = {
         "frames": n, "frames_with_pose": len(traj),
         "pose_ratio": len(traj) / n if n else 0.0,
-        "keyframes": len(kfs), "points": int(len(pts)), "loops": system.n_loops,
+        "keyframes": len(kfs), "points": int(len(pts)), "loops": status.loop_closures,
         "fps": n / loop_s if loop_s > 0 else 0.0,
         "fps_including_drain": n / (t_end - t_start) if t_end > t_start else 0.0,
         "startup_s": t_start - t_setup, "run_s": loop_s, "drain_s": t_end - t_loop,
-        "init_frame": system.init_frame, "relocalisations": list(system.relocalisations),
-        "resets": list(system.resets),
-        "loop_pairs": list(system.map.loops), "stages": system.timers.as_dict(),
-        "states": list(system.states), "threaded": params.threaded,
+        "init_frame": status.init_frame, "relocalisations": list(status.relocalisations),
+        "resets": list(status.resets),
+        # each loop closed: (frame of the keyframe that closed it, frame of the one it met)
+        "loop_pairs": list(status.loop_pairs),
+        "stages": system.timers.as_dict(),
+        "states": system.state_history(), "threaded": params.threaded,
     }
     ev = None
     if gt_poses is not None:

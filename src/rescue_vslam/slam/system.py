@@ -5,11 +5,16 @@ tracking), and callers may extract the next image's features in another thread
 (:meth:`extract`; OpenCV releases the GIL).
 ``local_mapping_thread`` moves local mapping and loop closing into a thread of their own as
 well. ``threaded: false`` runs everything in the caller's thread, step by step, for
-deterministic tests."""
+deterministic tests.
+
+Outside this package the system is read through :meth:`SlamSystem.status` (a
+:class:`SlamStatus`), :meth:`~SlamSystem.state_history`, the trajectories and the map points,
+and driven through process / extract / process_frame and finish / close; its parts (tracker,
+map, mapper) are its own."""
 
 import queue
 import threading
-from typing import List, Optional, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -29,6 +34,24 @@ from rescue_vslam.slam.timing import StageTimers, limit_blas_threads
 from rescue_vslam.slam.tracking import Tracker, TrackingState
 
 MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
+
+
+class SlamStatus(NamedTuple):
+    """Where a SLAM run stands (:meth:`SlamSystem.status`): the fields of the ROS message
+    rescue_vslam/SlamStatus (docs/interfaces.md §5) and what a run's summary reports. Frames
+    are named by their index (the order they were given in, from 0)."""
+    state: TrackingState            # INITIALISING, TRACKING or LOST
+    tracked_points: int             # map points the last frame was posed on (0 unless TRACKING)
+    keyframes: int                  # good keyframes in the map
+    map_points: int                 # alive map points
+    loop_closures: int              # loops closed in this map
+    frames: int                     # frames processed
+    init_frame: Optional[int]       # the frame the map started at (its second view); None yet
+    relocalisations: Tuple[int, ...]  # frames found again by relocalisation
+    resets: Tuple[int, ...]         # frames at which a young map was dropped (SLAM started again)
+    loop_pairs: Tuple[Tuple[int, int], ...]  # each loop: (frame of the keyframe that closed it,
+                                             #             frame of the keyframe it closed to)
+    bundle_adjustments: int         # local BA results put into this map
 
 
 class SlamSystem:
@@ -394,6 +417,22 @@ class SlamSystem:
         with self.map.lock:
             return self.map.alive_positions()
 
-    @property
-    def n_loops(self) -> int:
-        return len(self.map.loops)
+    def status(self) -> SlamStatus:
+        """Where the run stands now (after the last frame processed)."""
+        mp = self.map
+        with mp.lock:
+            tracking = self.state == TrackingState.TRACKING
+            return SlamStatus(
+                state=self.state,
+                tracked_points=int(self.tracker.n_inliers) if tracking else 0,
+                keyframes=len(mp.good_keyframes()), map_points=mp.n_alive(),
+                loop_closures=len(mp.loops), frames=self.n_frames, init_frame=self.init_frame,
+                relocalisations=tuple(self.relocalisations), resets=tuple(self.resets),
+                loop_pairs=tuple((mp.keyframes[a].frame_index, mp.keyframes[b].frame_index)
+                                 for a, b in mp.loops),
+                bundle_adjustments=self.mapper.n_ba)
+
+    def state_history(self) -> List[str]:
+        """The state after each frame processed, in order ("INITIALISING", "TRACKING",
+        "LOST")."""
+        return list(self.states)
