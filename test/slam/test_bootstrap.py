@@ -81,7 +81,7 @@ def test_start_from_sets_the_motion_model_from_the_two_views():
     """The tracker starts at the second view: that frame takes the keyframe's pose and
     points, is the last frame, the keyframe the reference, and the velocity is the two views'
     motion per frame (repeated over the span it gives their motion)."""
-    from rescue_vslam.params.slam import load_params
+    from rescue_vslam.slam import load_params
     from rescue_vslam.slam.timing import StageTimers
     from rescue_vslam.slam.tracking import Tracker
     step = pose_from_rotvec([0.004, -0.01, 0.002], [0.02, -0.01, -0.15])
