@@ -1,19 +1,19 @@
 """Local mapping for each new keyframe: BoW vector, culling of doubtful recent points, new
 points from an epipolar-guided search against covisible keyframes (parallax, reprojection and
 scale checks), fusion of neighbours' points, local bundle adjustment over a sliding window
-(GTSAM, Huber; when threaded, pipelined: solved in the worker process while tracking goes on
-and applied at a fixed later frame), and culling of redundant keyframes."""
+(GTSAM, Huber; when threaded, pipelined by :mod:`background_ba`: solved in the worker process
+while tracking goes on and applied at a fixed later frame), and culling of redundant
+keyframes."""
 
-from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Optional
 
 import cv2
 import numpy as np
 
+from rescue_vslam.slam.background_ba import BackgroundBa, BaJob
 from rescue_vslam.slam.bundle_adjustment import CHI2_2D, local_ba_problem, reprojection_chi2
 from rescue_vslam.slam.camera import PinholeCamera
-from rescue_vslam.slam.geometry import parallax_deg, skew, triangulate
-from rescue_vslam.slam.keyframes import median_depth
+from rescue_vslam.slam.geometry import parallax_deg, project, skew, triangulate
 from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
 from rescue_vslam.slam.tracking import search_by_projection
 
@@ -49,7 +49,11 @@ def search_for_triangulation(kf1, kf2, free1: np.ndarray, free2: np.ndarray, F: 
 
 class LocalMapper:
     def __init__(self, camera: PinholeCamera, mp: Map, params, timers, vocabulary=None,
-                 database=None, ba_runner: Optional[Callable] = None) -> None:
+                 database=None, ba_runner: Optional[Callable] = None,
+                 background: Optional[BackgroundBa] = None) -> None:
+        """``ba_runner``: what solves a BA problem (``local_ba_problem``'s arguments in, its
+        result out), default ``local_ba_problem`` in this thread; ``background``: the
+        pipelined BA of a threaded system, which then gets each keyframe's local BA."""
         self.camera = camera
         self.map = mp
         self.p = params
@@ -61,7 +65,7 @@ class LocalMapper:
         self.recent_points = []  # type: List[np.ndarray]
         self.protected = set()  # type: set
         self.n_ba = 0
-        self.background = None  # type: Optional[BackgroundBa]
+        self.background = background
 
     # ---- the whole step ----
     def process(self, kf: KeyFrame, run_ba: bool = True) -> None:
@@ -80,8 +84,7 @@ class LocalMapper:
             if self.background is not None:
                 job = self.prepare_ba(kf)
                 if job is not None:
-                    self.background.submit(job, self.solve_ba,
-                                           kf.frame_index + 1 + self.p.ba_apply_delay_frames)
+                    self.background.start(job, kf.frame_index)
             else:
                 self.local_ba(kf)
         with mp.lock:
@@ -120,7 +123,7 @@ class LocalMapper:
         for nb in neighbours:
             c2 = nb.centre
             baseline = float(np.linalg.norm(c2 - c1))
-            if baseline / max(median_depth(nb, mp), 1e-9) < 0.01:
+            if baseline / max(mp.median_depth(nb), 1e-9) < 0.01:
                 continue
             f1 = np.flatnonzero(kf.point_ids < 0)
             f2 = np.flatnonzero(nb.point_ids < 0)
@@ -141,16 +144,11 @@ class LocalMapper:
                             cam.unproject(nb.uv[i2])[:, :2])
             finite = np.all(np.isfinite(X), axis=1)
             X = np.where(finite[:, None], X, 0.0)
-            Xc1 = X @ R1.T + t1
-            Xc2 = X @ R2.T + t2
-            z1, z2 = Xc1[:, 2], Xc2[:, 2]
+            uv1, z1 = project(X, self.K4, kf.T_cw)
+            uv2, z2 = project(X, self.K4, nb.T_cw)
             good = finite & (z1 > 0) & (z2 > 0)
-            zz1 = np.where(good, z1, 1.0)
-            zz2 = np.where(good, z2, 1.0)
-            e1 = np.sum((np.c_[cam.fx * Xc1[:, 0] / zz1 + cam.cx, cam.fy * Xc1[:, 1] / zz1 + cam.cy]
-                         - kf.uv[i1]) ** 2, axis=1) / kf.sigma[i1] ** 2
-            e2 = np.sum((np.c_[cam.fx * Xc2[:, 0] / zz2 + cam.cx, cam.fy * Xc2[:, 1] / zz2 + cam.cy]
-                         - nb.uv[i2]) ** 2, axis=1) / nb.sigma[i2] ** 2
+            e1 = np.sum((uv1 - kf.uv[i1]) ** 2, axis=1) / kf.sigma[i1] ** 2
+            e2 = np.sum((uv2 - nb.uv[i2]) ** 2, axis=1) / nb.sigma[i2] ** 2
             par = parallax_deg(X, c1, c2)
             good &= (e1 < CHI2_2D) & (e2 < CHI2_2D) & (par > min_cos_par)
             # scale consistency (ORB-SLAM): distance ratio must agree with the octave ratio
@@ -253,7 +251,7 @@ class LocalMapper:
         return kfs, fixed, pts, poses, obs_kf, obs_pt, obs_idx, uv, sigma
 
     def prepare_ba(self, kf: KeyFrame, all_keyframes: bool = False,
-                   iterations: Optional[int] = None) -> Optional["BaJob"]:
+                   iterations: Optional[int] = None) -> Optional[BaJob]:
         """The BA problem around ``kf`` (the whole map when ``all_keyframes``), copied out of
         the map; None when there is nothing to optimise."""
         mp = self.map
@@ -267,11 +265,11 @@ class LocalMapper:
                     self.p.ba_first_pass_iterations, self.p.ba_min_relative_decrease)
             return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
-    def solve_ba(self, job: "BaJob"):
+    def solve_ba(self, job: BaJob, runner: Optional[Callable] = None):
         with self.timers.time("local_ba"):
-            return self.ba_runner(*job.args)
+            return (runner or self.ba_runner)(*job.args)
 
-    def apply_ba(self, job: "BaJob", result) -> None:
+    def apply_ba(self, job: BaJob, result) -> None:
         """Optimised poses and points back into the map (those still there), and the
         observations BA found to be outliers removed."""
         mp = self.map
@@ -297,20 +295,20 @@ class LocalMapper:
                 if mp.alive[pid] and mp.obs[pid].get(k.id) == job.obs_idx[b]:
                     mp.erase_observation(pid, k)
 
-    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None
-                 ) -> None:
+    def local_ba(self, kf: KeyFrame, all_keyframes: bool = False, iterations: Optional[int] = None,
+                 runner: Optional[Callable] = None) -> None:
+        """The BA around ``kf`` (the whole map when ``all_keyframes``), solved and applied now.
+        ``runner`` solves it (``local_ba_problem``'s arguments in, its result out): by default
+        this mapper's ``ba_runner`` (the worker process when threaded); ``local_ba_problem``
+        itself solves it in this thread."""
         job = self.prepare_ba(kf, all_keyframes, iterations)
         if job is not None:
-            self.apply_ba(job, self.solve_ba(job))
+            self.apply_ba(job, self.solve_ba(job, runner))
 
     def finish_background_ba(self) -> None:
         """Wait for the BA started at the previous keyframe and apply it."""
-        if self.background is None:
-            return
-        with self.timers.time("wait_for_ba"):
-            done = self.background.collect()
-        if done is not None:
-            self.apply_ba(*done)
+        if self.background is not None:
+            self.background.finish(self.apply_ba)
 
     # ---- keyframes ----
     def cull_keyframes(self, kf: KeyFrame) -> None:
@@ -331,48 +329,3 @@ class LocalMapper:
                 mp.set_bad(nb, parents[0])
                 if self.database is not None:
                     self.database.erase(nb.id)
-
-
-class BaJob:
-    """One BA problem copied out of the map, and what is needed to put its result back."""
-
-    def __init__(self, kfs, pts, obs_idx, args, version) -> None:
-        self.kfs, self.pts, self.obs_idx = kfs, pts, obs_idx
-        self.args, self.version = args, version  # args: local_ba_problem's, fixed flags included
-
-
-class BackgroundBa:
-    """Local BA pipelined with mapping: the problem of keyframe n is taken from the map right
-    after n is mapped and solved on a thread of its own (the optimiser in the worker process)
-    while tracking goes on; its result goes back into the map at its due frame, or when
-    keyframe n+1 is mapped if that comes first (waiting there if it is not done yet). Results
-    are applied at fixed points of the sequence, so a run does not depend on thread timing."""
-
-    def __init__(self) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="local-ba")
-        self._pending = None  # type: Optional[tuple]
-        self.due_frame = -1
-
-    def submit(self, job: BaJob, solve: Callable, due_frame: int = -1) -> None:
-        if self._pending is not None:
-            raise RuntimeError("a local BA is already pending")
-        self._pending = (job, self._pool.submit(solve, job))
-        self.due_frame = due_frame
-
-    def due(self, frame_index: int) -> bool:
-        return self._pending is not None and frame_index >= self.due_frame
-
-    def idle(self) -> bool:
-        return self._pending is None or self._pending[1].done()
-
-    def collect(self) -> Optional[tuple]:
-        """(job, result) of the pending BA once it is done (its error re-raised), or None."""
-        if self._pending is None:
-            return None
-        job, future = self._pending
-        self._pending = None
-        return job, future.result()
-
-    def close(self) -> None:
-        self._pending = None
-        self._pool.shutdown(wait=True)

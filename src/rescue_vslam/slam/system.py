@@ -1,25 +1,31 @@
 """The SLAM system. Tracking and local mapping in the caller's thread; with ``threaded``,
-local bundle adjustment runs in a worker process fed by a background thread (GTSAM holds the
-GIL while it optimises, so in a thread it would stall tracking), and callers may extract the
-next image's features in another thread (:meth:`extract`; OpenCV releases the GIL).
+local bundle adjustment runs in a worker process fed by a background thread
+(:mod:`background_ba`: GTSAM holds the GIL while it optimises, so in a thread it would stall
+tracking), and callers may extract the next image's features in another thread
+(:meth:`extract`; OpenCV releases the GIL).
 ``local_mapping_thread`` moves local mapping and loop closing into a thread of their own as
 well. ``threaded: false`` runs everything in the caller's thread, step by step, for
-deterministic tests."""
+deterministic tests.
+
+Outside this package the system is read through :meth:`SlamSystem.status` (a
+:class:`SlamStatus`), :meth:`~SlamSystem.state_history`, the trajectories and the map points,
+and driven through process / extract / process_frame and finish / close; its parts (tracker,
+map, mapper) are its own."""
 
 import queue
 import threading
-from typing import List, Optional, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from rescue_vslam.slam.ba_worker import BaWorker
+from rescue_vslam.slam.background_ba import BackgroundBa, BaWorker
 from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, OrbExtractor
 from rescue_vslam.slam.geometry import inv_T, motion_per_frame
 from rescue_vslam.slam.initialisation import Initialiser
-from rescue_vslam.slam.keyframes import KeyframePolicy, median_depth
-from rescue_vslam.slam.local_mapping import BackgroundBa, LocalMapper
+from rescue_vslam.slam.keyframes import KeyframePolicy
+from rescue_vslam.slam.local_mapping import LocalMapper
 from rescue_vslam.slam.loop_closure import LoopCloser
 from rescue_vslam.slam.map import KeyFrame, Map
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
@@ -28,6 +34,24 @@ from rescue_vslam.slam.timing import StageTimers, limit_blas_threads
 from rescue_vslam.slam.tracking import Tracker, TrackingState
 
 MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
+
+
+class SlamStatus(NamedTuple):
+    """Where a SLAM run stands (:meth:`SlamSystem.status`): the fields of the ROS message
+    rescue_vslam/SlamStatus (docs/interfaces.md §5) and what a run's summary reports. Frames
+    are named by their index (the order they were given in, from 0)."""
+    state: TrackingState            # INITIALISING, TRACKING or LOST
+    tracked_points: int             # map points the last frame was posed on (0 unless TRACKING)
+    keyframes: int                  # good keyframes in the map
+    map_points: int                 # alive map points
+    loop_closures: int              # loops closed in this map
+    frames: int                     # frames processed
+    init_frame: Optional[int]       # the frame the map started at (its second view); None yet
+    relocalisations: Tuple[int, ...]  # frames found again by relocalisation
+    resets: Tuple[int, ...]         # frames at which a young map was dropped (SLAM started again)
+    loop_pairs: Tuple[Tuple[int, int], ...]  # each loop: (frame of the keyframe that closed it,
+                                             #             frame of the keyframe it closed to)
+    bundle_adjustments: int         # local BA results put into this map
 
 
 class SlamSystem:
@@ -51,16 +75,9 @@ class SlamSystem:
         else:
             check_vocabulary_patch(vocabulary, params.orb_patch_size)
         self.vocabulary = vocabulary
-        self.executor = None  # type: Optional[BaWorker]
-        self.ba_runner = None
-        if params.threaded:
-            self.executor = ba_worker if ba_worker is not None else BaWorker()
-            self.ba_runner = self.executor
-        elif ba_worker is not None:
-            ba_worker.close()
+        # the pipelined local BA and its worker process (threaded only; kept over resets)
+        self.background = BackgroundBa.for_system(params, ba_worker, self.timers)
         self._new_map()
-        if params.threaded:
-            self.mapper.background = BackgroundBa()
         self.states = []  # type: List[str]
         self.relocalisations = []  # type: List[int]
         self.resets = []  # type: List[int]  # frames at which a young map was dropped
@@ -84,11 +101,9 @@ class SlamSystem:
         self.initialiser = Initialiser(camera, p)
         self.tracker = Tracker(camera, self.map, p, self.timers)
         self.policy = KeyframePolicy(p)
-        old_mapper = getattr(self, "mapper", None)
+        bg = self.background
         self.mapper = LocalMapper(camera, self.map, p, self.timers, self.vocabulary,
-                                  self.database, self.ba_runner)
-        if old_mapper is not None:
-            self.mapper.background = old_mapper.background  # the BA thread carries on
+                                  self.database, bg.run if bg is not None else None, bg)
         self.loop_closer = LoopCloser(camera, self.map, p, self.timers, self.vocabulary,
                                       self.database, self.seed) if p.loop_closure else None
         self.state = TrackingState.INITIALISING
@@ -106,9 +121,8 @@ class SlamSystem:
         such a map is more likely wrong than worth finding again). Its poses go with it."""
         if self._thread is not None:
             self._queue.join()
-        bg = self.mapper.background
-        if bg is not None:
-            bg.collect()  # the pending BA is for the old map: waited for, not applied
+        if self.background is not None:
+            self.background.discard()  # the pending BA is for the old map
         self._new_map()
 
     # ---- background work ----
@@ -158,11 +172,10 @@ class SlamSystem:
         if self._error is not None:
             raise self._error
         self.n_frames += 1
-        bg = self.mapper.background
-        if bg is not None and self._thread is None and bg.due(frame.index):
+        if self.background is not None and self._thread is None:
             # the previous keyframe's BA goes into the map at its fixed frame (with a mapping
             # thread, that thread applies it when it maps the next keyframe)
-            self.mapper.finish_background_ba()
+            self.background.apply_if_due(frame.index, self.mapper.apply_ba)
         ok = False
         reset = False
         if self.state == TrackingState.INITIALISING:
@@ -234,54 +247,19 @@ class SlamSystem:
             return False
         ref = self.initialiser.reference
         mp = self.map
+        target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
+        boot = mp.bootstrap(ref, frame, res.T_cw, res.points, res.idx_ref, res.idx_cur,
+                            self._two_view_ba, target, self.p.init_min_points // 2)
+        if boot is None:
+            self.initialiser.reset()
+            return False
+        kf0, kf1 = boot.first, boot.second
         with mp.lock:
-            ref.T_cw = np.eye(4)
-            frame.T_cw = res.T_cw
-            kf0 = mp.add_keyframe(ref, ref.T_cw)
-            kf1 = mp.add_keyframe(frame, frame.T_cw)
-            ids = mp.add_points(res.points, frame.desc[res.idx_cur], frame.octave[res.idx_cur],
-                                kf1.id, kf1.centre)
-            mp.first_kf[ids] = kf0.id
-            for pid, a, b in zip(ids.tolist(), res.idx_ref.tolist(), res.idx_cur.tolist()):
-                mp.add_observation(pid, kf0, a)
-                mp.add_observation(pid, kf1, b)
             for kf in (kf0, kf1):
                 kf.bow, kf.words = self.vocabulary.bow(kf.desc)
-        # a full BA of the two views (in this thread: nothing else runs yet)
-        self.mapper.ba_runner, runner = (lambda *a: local_ba_problem(*a)), self.mapper.ba_runner
-        try:
-            self.mapper.local_ba(kf1, all_keyframes=True, iterations=20)
-        finally:
-            self.mapper.ba_runner = runner
-        with mp.lock:
-            alive = [k for k in kf1.valid_points() if mp.alive[k]]
-            if len(alive) < self.p.init_min_points // 2:
-                mp.keyframes.clear()
-                mp.alive[:] = False
-                self.initialiser.reset()
-                return False
-            depth = median_depth(kf0, mp)
-            target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
-            s = target / depth
-            n = mp.n_points
-            mp.pos[:n] *= s
-            mp.dmax[:n] *= s
-            kf1.T_cw[:3, 3] *= s
-            # the two-view BA leaves the scale free (only the first keyframe is held) and has
-            # moved it to 0.08-0.65 of the map's size on KITTI copies: scaling the ranges from
-            # before it is not enough; they are taken again from the map as it is now
-            mp.update_distance_range(np.flatnonzero(mp.alive[:n]))
-            frame.T_cw = kf1.T_cw.copy()
-            frame.point_ids = kf1.point_ids.copy()
-            self.database.add(kf0.id, kf0.bow)
-            self.database.add(kf1.id, kf1.bow)
-            self.mapper.recent_points.append(ids)
-            self.tracker.last_frame = frame
-            self.tracker.reference = kf1
-            # the constant-velocity model starts from the two views' motion, spread over the
-            # frames between them: a prediction of no motion puts the first frame's search
-            # windows a whole step off (5 Hz KITTI copies: that frame posed at 6 % of its step)
-            self.tracker.velocity = motion_per_frame(kf1.T_cw, max(frame.index - ref.index, 1))
+                self.database.add(kf.id, kf.bow)
+            self.mapper.recent_points.append(boot.point_ids)
+            self.tracker.start_from(frame, kf0, kf1, boot.n_alive)
             self.last_kf = kf1
             self.policy.on_new_keyframe(kf1, mp)
             self.state = TrackingState.TRACKING
@@ -289,9 +267,12 @@ class SlamSystem:
             ref.ref_kf, ref.T_rel = kf0.id, np.eye(4)
             self.frames.append((ref.index, ref.timestamp, kf0.id, np.eye(4)))
             self._record(frame)
-            self.tracker.n_inliers = len(alive)
             self._pose_frames_seen_before_the_map(ref, frame, kf0, kf1)
         return True
+
+    def _two_view_ba(self, kf1: KeyFrame) -> None:
+        """A full BA of the map's two views, solved in this thread: nothing else runs yet."""
+        self.mapper.local_ba(kf1, all_keyframes=True, iterations=20, runner=local_ba_problem)
 
     def _pose_frames_seen_before_the_map(self, ref: Frame, cur: Frame, kf0: KeyFrame,
                                          kf1: KeyFrame) -> None:
@@ -365,9 +346,8 @@ class SlamSystem:
             self.global_ba()
         if self._error is None and self.p.final_frame_refinement:
             self.refine_frame_poses()
-        if self.executor is not None:
-            self.executor.close()
-            self.executor = None
+        if self.background is not None:
+            self.background.close()  # the worker process too
         if self._error is not None:
             raise self._error
 
@@ -404,16 +384,13 @@ class SlamSystem:
         return n
 
     def _stop_background_ba(self) -> None:
-        bg = self.mapper.background
-        if bg is not None:
+        """The last pipelined BA into the map (unless a run failed); its worker process stays
+        for the final global BA."""
+        if self.background is not None:
             try:
-                if self._error is None:
-                    self.mapper.finish_background_ba()
-            except Exception as exc:  # surfaced below, like the mapping thread's errors
+                self.background.stop(self.mapper.apply_ba if self._error is None else None)
+            except Exception as exc:  # surfaced by finish(), like the mapping thread's errors
                 self._error = exc
-            finally:
-                bg.close()
-                self.mapper.background = None
 
     def close(self) -> None:
         """Stop the background work (also after an error); never raises."""
@@ -421,12 +398,8 @@ class SlamSystem:
             self._queue.put(None)
             self._thread.join(timeout=30)
             self._thread = None
-        if self.mapper.background is not None:
-            self.mapper.background.close()
-            self.mapper.background = None
-        if self.executor is not None:
-            self.executor.close()
-            self.executor = None
+        if self.background is not None:
+            self.background.close()
 
     def trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
         """(frame index, timestamp, camera-to-world 4x4) of every frame with a pose, with the
@@ -444,6 +417,22 @@ class SlamSystem:
         with self.map.lock:
             return self.map.alive_positions()
 
-    @property
-    def n_loops(self) -> int:
-        return len(self.map.loops)
+    def status(self) -> SlamStatus:
+        """Where the run stands now (after the last frame processed)."""
+        mp = self.map
+        with mp.lock:
+            tracking = self.state == TrackingState.TRACKING
+            return SlamStatus(
+                state=self.state,
+                tracked_points=int(self.tracker.n_inliers) if tracking else 0,
+                keyframes=len(mp.good_keyframes()), map_points=mp.n_alive(),
+                loop_closures=len(mp.loops), frames=self.n_frames, init_frame=self.init_frame,
+                relocalisations=tuple(self.relocalisations), resets=tuple(self.resets),
+                loop_pairs=tuple((mp.keyframes[a].frame_index, mp.keyframes[b].frame_index)
+                                 for a, b in mp.loops),
+                bundle_adjustments=self.mapper.n_ba)
+
+    def state_history(self) -> List[str]:
+        """The state after each frame processed, in order ("INITIALISING", "TRACKING",
+        "LOST")."""
+        return list(self.states)
