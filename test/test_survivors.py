@@ -1,4 +1,4 @@
-"""Survivors on the map (DESIGN §6), the ROS-free library: the ground plane and the metric
+"""Survivors on the map (docs/interfaces.md §6), the ROS-free library: the ground plane and the metric
 scale, the foot point of a person, the survivor tracker, survivors.csv.
 
 Synthetic scenes: a "gravity" frame with y down and the floor at y = h below cameras that walk

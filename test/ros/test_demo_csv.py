@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """rostest node (demo_csv.test): runs demo.launch (its own master, a 40-frame clip of the
 default video) to its end, and checks that it ends by itself and leaves the files of video mode:
-recommendations.csv exactly as DESIGN §4 says, annotated.mp4 with one frame per recorded frame,
+recommendations.csv exactly as docs/interfaces.md §4 says, annotated.mp4 with one frame per recorded frame,
 and the five reference folders with their four PNGs."""
 
 import csv

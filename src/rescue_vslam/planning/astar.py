@@ -1,4 +1,4 @@
-"""Grid path planning on the navigation occupancy grid (DESIGN §2).
+"""Grid path planning on the navigation occupancy grid (docs/interfaces.md §2).
 
 Moves are 8-connected: straight steps cost 1, diagonal steps sqrt(2), and a diagonal step may
 not cut the corner of an occupied cell. The start and goal cells are always enterable.

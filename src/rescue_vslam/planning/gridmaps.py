@@ -1,5 +1,5 @@
 """Grids of the image plane as ROS OccupancyGrid data, without ROS: pure numpy helpers the
-planner node uses to fill ``nav_msgs/OccupancyGrid`` and place markers (DESIGN §5).
+planner node uses to fill ``nav_msgs/OccupancyGrid`` and place markers (docs/interfaces.md §5).
 
 The navigation grid (rows x cols over the frame) is laid out in a plane in front of the camera
 (the camera's optical frame: x right, y down, z forward), one cell = ``resolution`` metres, so

@@ -1,4 +1,4 @@
-"""The navigation grid's occupancy from an obstacle mask (DESIGN §2)."""
+"""The navigation grid's occupancy from an obstacle mask (docs/interfaces.md §2)."""
 
 from typing import Optional
 

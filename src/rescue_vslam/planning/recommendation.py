@@ -1,4 +1,4 @@
-"""Which person to go to first (DESIGN §3).
+"""Which person to go to first (docs/interfaces.md §3).
 
 S_i = w_conf * C_i/max C + w_path * (1 - L_i/max L) + w_dist * (1 - d_i/max d), with the
 maxima over the frame's detections (path lengths over the reachable ones) and 0/0 = 0.

@@ -1,4 +1,4 @@
-"""Where a pixel falls on a coarse grid over the frame (DESIGN §2).
+"""Where a pixel falls on a coarse grid over the frame (docs/interfaces.md §2).
 
 ``grid_cell`` is the one mapping; sectors (3x3, labels A1..C3) and navigation cells (30x30)
 are the same function with different grid sizes.

@@ -1,4 +1,4 @@
-"""Survivors on the map, in metres (DESIGN §6), ROS-free: the ground plane from the SLAM map
+"""Survivors on the map, in metres (docs/interfaces.md §6), ROS-free: the ground plane from the SLAM map
 points and the metric scale it gives (:mod:`.ground`), a person's foot point in the world
 (:mod:`.placement`), sightings associated into survivors across frames and loop closures
 (:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only

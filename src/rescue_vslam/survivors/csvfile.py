@@ -1,4 +1,4 @@
-"""survivors.csv (DESIGN §6): one row per confirmed survivor, written whole to a temporary
+"""survivors.csv (docs/interfaces.md §6): one row per confirmed survivor, written whole to a temporary
 file in the same folder, fsync'd and renamed into place, so a reader never sees half a file.
 (The module is not called ``csv`` so that it never shadows the standard library's.)"""
 

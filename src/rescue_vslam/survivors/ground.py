@@ -1,5 +1,5 @@
 """The ground plane from the SLAM map points, the cameras' height above it and the metric
-scale that height gives (DESIGN §6), and :class:`ScaleKeeper`, which keeps that scale as a
+scale that height gives (docs/interfaces.md §6), and :class:`ScaleKeeper`, which keeps that scale as a
 run goes on so that monocular scale drift is corrected, not only at the start.
 
 Conventions: camera-to-world poses ``T_wc`` (4x4); a camera's "down" is the +y axis of its

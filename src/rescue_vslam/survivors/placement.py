@@ -1,4 +1,4 @@
-"""A person detection placed in the SLAM world at its foot point (DESIGN §6).
+"""A person detection placed in the SLAM world at its foot point (docs/interfaces.md §6).
 
 First choice, method ``"ground"``: the ray from the camera through the bottom centre of the
 box (undistorted) meets the ground plane; valid only when the feet are in the picture (the

@@ -1,5 +1,5 @@
 """Survivors: person sightings, frame by frame, associated into tracks in the world frame
-(DESIGN §6), one survivor per real person.
+(docs/interfaces.md §6), one survivor per real person.
 
 Every sighting has an error scale ``sigma`` (map units, 1 sigma): given (a placement knows how
 far its foot point moves per pixel), else ``range_gain / n_sigma`` x its range (the foot
