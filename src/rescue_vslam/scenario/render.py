@@ -18,7 +18,7 @@ from rescue_vslam.scenario.people import Camera, Person
 from rescue_vslam.scenario.plan import RES, Plan
 from rescue_vslam.scenario.sprites import Track
 
-WALL_PPM = 100.0      # texels per metre on walls
+WALL_PPM = 150.0      # texels per metre on walls
 FLOOR_RATIO = 2       # floor texels per plan raster cell (2 cm): 1 cm texels
 CEIL_RATIO = 1
 PAD = 8               # texels of replicated border around each texture in the atlas

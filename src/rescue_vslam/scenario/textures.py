@@ -31,6 +31,14 @@ def noise(h: int, w: int, rng: np.random.Generator, scales=((3, 0.4), (12, 0.6),
     return out / total
 
 
+def specks(h: int, w: int, rng: np.random.Generator, density: float, amplitude: float) -> np.ndarray:
+    """Sparse small light and dark blobs (a few texels across), float32 around 0."""
+    impulses = (rng.random((h, w)) < density).astype(np.float32)
+    impulses *= rng.choice(np.array([-1.0, 1.0], np.float32), size=(h, w))
+    blobs = cv2.GaussianBlur(impulses, (0, 0), 1.0)
+    return np.clip(blobs * (amplitude / 0.155), -0.5, 0.5)   # a lone blob's peak -> amplitude
+
+
 def _shade(colour, k: float) -> Tuple[int, int, int]:
     return tuple(int(np.clip(c * k, 0, 255)) for c in colour)
 
@@ -289,6 +297,8 @@ def wall_texture(length: float, height: float, ppm: float, rng: np.random.Genera
             top = int(round((height - rng.uniform(0.85, 1.0)) * ppm))
             tex[top:] *= float(rng.uniform(0.7, 0.88))
             cv2.rectangle(tex, (0, top - 3), (W - 1, top + 3), tuple(float(v) for v in base * 0.6), -1)
+    # flecks in the paint (stucco, dirt, pin holes): small blobs FAST finds from 1 to 5 m
+    tex *= (1.0 + specks(H, W, rng, float(rng.uniform(0.004, 0.008)), 0.13))[..., None]
     # skirting board
     sk = int(rng.uniform(0.07, 0.12) * ppm)
     tex[H - sk:] = np.array(_random_colour(rng, 30, 120), np.float32)
