@@ -57,9 +57,11 @@ class Camera(NamedTuple):
 
 
 def seen(plan: Plan, cam: Camera, h: float, cpos: np.ndarray, cyaw: np.ndarray,
-         ppos: np.ndarray, pheight: float, margin: float = 4.0, max_range: float = 10.0) -> np.ndarray:
+         ppos: np.ndarray, pheight: float, margin: float = 4.0, max_range: float = 10.0,
+         others: Optional[np.ndarray] = None) -> np.ndarray:
     """(n,) True where a person of ``pheight`` at ``ppos[i]`` is whole in the image of the
-    camera at ``cpos[i]``, ``cyaw[i]`` (height ``h``) with nothing in between."""
+    camera at ``cpos[i]``, ``cyaw[i]`` (height ``h``) with nothing in between, and (given
+    ``others``, standing people's positions (m, 2)) not overlapping any of them in the image."""
     cpos = np.asarray(cpos, float).reshape(-1, 2)
     ppos = np.asarray(ppos, float).reshape(-1, 2)
     f = np.stack([np.sin(cyaw), np.cos(cyaw)], axis=1)
@@ -81,6 +83,14 @@ def seen(plan: Plan, cam: Camera, h: float, cpos: np.ndarray, cyaw: np.ndarray,
         los &= plan.line_of_sight(cpos[idx], ppos[idx] + side)
         los &= plan.line_of_sight(cpos[idx], ppos[idx] - side)
         ok[idx] = los
+    if others is not None and len(others):
+        for q in np.asarray(others, float).reshape(-1, 2):
+            dq = q[None, :] - cpos
+            zq = np.sum(dq * f, axis=1)
+            xq = np.sum(dq * r, axis=1)
+            zqc = np.maximum(zq, 1e-6)
+            apart = np.abs(xq / zqc - x / zc) > 0.7 * (half_w / zqc + half_w / zc)
+            ok &= (zq < 0.3) | apart
     return ok
 
 
@@ -155,9 +165,12 @@ def place_people(plan: Plan, route, cam: Camera, h: float, rng: np.random.Genera
         v = seen(plan, cam, h, cpos[idx], cyaw[idx], np.repeat(p[None], 3, 0), float(heights[j]))
         if v[0] and not v[1] and v[2]:
             valid.append(j)
-    if valid:
-        j = valid[int(rng.integers(0, len(valid)))]
-        look = (cands[j], float(heights[j]))
+    best_score = -1
+    for j in valid[:60]:
+        v = seen(plan, cam, h, cpos, cyaw, np.repeat(cands[j][None], len(cpos), 0), float(heights[j]))
+        score = places(cpos, v, 0.5)
+        if score > best_score:
+            look, best_score = (cands[j], float(heights[j])), score
     if look is None:
         return None
     people.append(Person(0, "standing", look[1], look[0][None, :], 0.0, 0.0, 0.0,
@@ -174,11 +187,12 @@ def place_people(plan: Plan, route, cam: Camera, h: float, rng: np.random.Genera
             height = float(rng.uniform(1.5, 1.85))
             if not far_from_everything(p, 0.3 if region != 1 else 0.05):
                 continue
-            v = seen(plan, cam, h, cpos, cyaw, np.repeat(p[None], len(cpos), 0), height)
+            v = seen(plan, cam, h, cpos, cyaw, np.repeat(p[None], len(cpos), 0), height,
+                     others=np.array([q.path[0] for q in people]))
             score = places(cpos, v)
             if score > best_score:
                 best, best_score = (p, height), score
-        if best is not None and best_score >= 2:
+        if best is not None and best_score >= 3:
             people.append(Person(len(people), "standing", best[1], best[0][None, :], 0.0, 0.0,
                                  0.0, pick_track(standing_pool)))
 
@@ -187,7 +201,7 @@ def place_people(plan: Plan, route, cam: Camera, h: float, rng: np.random.Genera
     regions = [1] + list(range(2, 2 + len(plan.rooms)))
     for _ in range(n_walk):
         best, best_score = None, 0
-        for _ in range(70):
+        for _ in range(160):
             region = int(rng.choice(regions))
             cands = _candidates(plan, rng, region, 1)
             if len(cands) == 0:
