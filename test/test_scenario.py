@@ -186,7 +186,7 @@ def test_same_seed_same_scenario_and_fewer_frames_are_a_prefix(written, built):
             assert r.visible == pytest.approx(v.visible, abs=1e-4)
             assert (r.box is None) == (v.box is None)
             if r.box is not None:
-                assert np.allclose(r.box, v.box, atol=0.051)
+                assert np.allclose(r.box, v.box, atol=0.0051)
     walls = built.to_world(built.scene.plan.walls.reshape(-1, 2)).reshape(-1, 2, 2)
     assert np.allclose(walls, info.walls, atol=1e-9)
     assert built.scene.h == pytest.approx(info.camera_height_m, abs=1e-6)

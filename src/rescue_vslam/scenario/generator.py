@@ -247,7 +247,8 @@ def _num(v: float) -> str:
 
 
 def poses_text(poses: np.ndarray) -> str:
-    return "".join(" ".join("%.9e" % v for v in T[:3, :].ravel()) + "\n" for T in poses)
+    # (+ 0.0: no "-0.000000000e+00")
+    return "".join(" ".join("%.9e" % (v + 0.0) for v in T[:3, :].ravel()) + "\n" for T in poses)
 
 
 def _holds_scenario(path: str) -> bool:
@@ -298,7 +299,7 @@ def generate(out_dir: str, seed: int = 0, frames: Optional[int] = None,
                 raise InputError("cannot write images in %s" % tmp)
             feet = built.to_world(np.array([v.foot for v in views]).reshape(-1, 2))
             for v, fw, p in zip(views, feet, scene.people):
-                box = ["", "", "", ""] if v.box is None else ["%.1f" % b for b in v.box]
+                box = ["", "", "", ""] if v.box is None else ["%.2f" % b for b in v.box]
                 rows.append([str(k), str(v.pid), "%.4f" % fw[0], "%.4f" % scene.h, "%.4f" % fw[1]]
                             + box + ["%.4f" % v.visible, "1" if p.kind == "walking" else "0"])
             if progress is not None:

@@ -157,6 +157,17 @@ def build_atlas(plan: Plan, rng: np.random.Generator) -> Tuple[Atlas, Dict[int, 
     return atlas, people_light
 
 
+def _visible_box(pixels, exact, width: int, height: int) -> Tuple[float, float, float, float]:
+    """The visible box: each side where the visible pixels end, or the sprite's exact outline
+    where they reach it (within 2 px: the person's own edge, not a wall, another person or
+    the image border), clipped to the image. So a whole person's box is exact, and the foot
+    point projects to its bottom centre whenever the feet and both sides are in view."""
+    out = [e if abs(p - e) <= 2.0 else p for p, e in zip(pixels, exact)]
+    lo = (-0.5, -0.5, -0.5, -0.5)
+    hi = (width - 0.5, height - 0.5, width - 0.5, height - 0.5)
+    return tuple(float(min(max(v, a), b)) for v, a, b in zip(out, lo, hi))
+
+
 class Scene:
     """Everything needed to draw frame k: plan, atlas, camera, trajectory, people, sprites."""
 
@@ -344,6 +355,7 @@ class Scene:
             order.append((zc, p, foot, i, flip, ref, xc))
         order.sort(key=lambda o: -o[0])
         full_counts = {}
+        outline = {}      # the sprite's exact rectangle in the image, per person
         region_light = self.person_light
         for zc, p, foot, i, flip, ref, xc in order:
             if zc > 0.8:
@@ -398,6 +410,7 @@ class Scene:
             if full is None:
                 full = float(np.count_nonzero(cover))
             full_counts[p.pid] = max(1.0, full)
+            outline[p.pid] = (left, topv, right, vf)
             # the part inside the image
             iu0, iu1 = max(0, cu0), min(cam.width, cu1)
             iv0, iv1 = max(0, cv0), min(cam.height, cv1)
@@ -428,8 +441,9 @@ class Scene:
                 if n == 0:
                     continue
                 ys, xs = np.nonzero(owner == pid)
-                box = (float(xs.min()) - 0.5, float(ys.min()) - 0.5,
-                       float(xs.max()) + 0.5, float(ys.max()) + 0.5)
+                box = _visible_box((float(xs.min()) - 0.5, float(ys.min()) - 0.5,
+                                    float(xs.max()) + 0.5, float(ys.max()) + 0.5),
+                                   outline[pid], cam.width, cam.height)
                 views[pid] = PersonView(pid, view.foot, box,
                                         float(min(1.0, n / full_counts.get(pid, n))))
         img = self._camera_effects(img, k)
