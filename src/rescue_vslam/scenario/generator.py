@@ -30,6 +30,10 @@ FPS = 10.0
 PEOPLE_HEADER = ["frame", "person_id", "x", "y", "z", "x1", "y1", "x2", "y2", "visible", "moving"]
 MIN_DURATION, MAX_DURATION = 20.0, 46.0   # seconds of the natural route
 WALK_ANIMATION_HOLD = 2.4                 # frames a gait sprite stays at 1 m/s
+# the frames are mostly sensor noise to a compressor: Huffman coding alone is smaller (about
+# 460 KB a frame) and twice as fast (16 ms) as zlib's level 1 with its matching
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY,
+              cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]
 
 
 def camera() -> ppl.Camera:
@@ -294,8 +298,7 @@ def generate(out_dir: str, seed: int = 0, frames: Optional[int] = None,
             t0 = time.perf_counter()
             img, views = scene.render(k)
             render_s += time.perf_counter() - t0
-            if not cv2.imwrite(os.path.join(tmp, "images", "%06d.png" % k), img,
-                               [cv2.IMWRITE_PNG_COMPRESSION, 1]):
+            if not cv2.imwrite(os.path.join(tmp, "images", "%06d.png" % k), img, PNG_PARAMS):
                 raise InputError("cannot write images in %s" % tmp)
             feet = built.to_world(np.array([v.foot for v in views]).reshape(-1, 2))
             for v, fw, p in zip(views, feet, scene.people):
