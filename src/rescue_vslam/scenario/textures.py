@@ -7,7 +7,7 @@ baked into every texture (brighter under a lamp, darker in the corners, a tint p
 All are BGR uint8; a wall texture's row 0 is at the ceiling, its last row at the floor."""
 
 import math
-from typing import Dict, List, Tuple
+from typing import Dict, Tuple
 
 import cv2
 import numpy as np
