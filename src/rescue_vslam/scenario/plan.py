@@ -128,8 +128,8 @@ def _walls_from_mask(free: np.ndarray, labels: np.ndarray, origin: np.ndarray):
     walls, normals, regions = [], [], []
     h, w = free.shape
     for a, b in segs:
-        # contour points are centres of the free cells along the boundary: the wall is half a
-        # cell further out, found below from the side the free space is on
+        # contour points are centres of the free cells along the boundary; the walls run
+        # through them (moving each segment out by half a cell would open gaps at corners)
         pa = origin + (a + 0.5) * RES
         pb = origin + (b + 0.5) * RES
         d = (pb - pa) / np.linalg.norm(pb - pa)
@@ -142,10 +142,9 @@ def _walls_from_mask(free: np.ndarray, labels: np.ndarray, origin: np.ndarray):
             r = int(np.floor((probe[1] - origin[1]) / RES))
             if 0 <= r < h and 0 <= c < w and free[r, c]:
                 side += sgn
-        if side == 0:
-            continue
+        if side == 0:     # never seen; keep it all the same: a missing wall is a hole
+            side = 1.0
         n = n * side
-        pa, pb = pa - n * 0.5 * RES, pb - n * 0.5 * RES
         # seen from the free side (looking along -n), a -> b runs left to right
         right = np.array([-n[1], n[0]])
         if np.dot(pb - pa, right) < 0:
