@@ -45,6 +45,14 @@ init_agreement_rotation_deg: 3.0 # a number in [0, 180]
 init_max_reference_age: 20  # an integer >= 1
 # metres of median scene depth (null: map scaled to median depth 1)
 metric_depth_prior: null    # null or a number > 0
+# camera height above the floor in metres: makes the map metric (null: off). The ground plane is
+# fitted to the map points below the cameras and the scale set so the camera stands this high
+# above it (KITTI: 1.65). docs/interfaces.md §6.
+camera_height_m: null       # null or a number > 0
+# keypoints inside person boxes are not used (where boxes are given). People move: their
+# keypoints would pull the pose and enter the map. The mission runs the detector first on each
+# frame and gives SLAM its boxes.
+mask_people: true           # true or false
 
 # --- matching and tracking ---
 # descriptor distance accepted when searching by projection

@@ -47,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
         add_slam_parser = None
     if add_slam_parser is not None:
         add_slam_parser(sub)
+    from rescue_vslam.app.mission import add_mission_parser
+    add_mission_parser(sub)
     return parser
 
 
@@ -61,6 +63,9 @@ def run(argv: Optional[List[str]] = None) -> int:
     if args.mode is None:
         parser.print_help()
         return 2
+    if args.mode == "mission":
+        from rescue_vslam.app.mission import run_mission_command
+        return run_mission_command(args)
     if args.mode == "slam":
         from rescue_vslam.app.slam_cli import run_slam_command
         return run_slam_command(args)

@@ -90,6 +90,15 @@ class SlamParams(Section):
     metric_depth_prior: Optional[float] = key(
         None, "metres of median scene depth (null: map scaled to median depth 1)", lo=0,
         lo_open=True)
+    camera_height_m: Optional[float] = key(
+        None, "camera height above the floor in metres: makes the map metric (null: off)",
+        lo=0, lo_open=True,
+        note="The ground plane is fitted to the map points below the cameras and the scale set "
+             "so the camera stands this high above it (KITTI: 1.65). docs/interfaces.md §6.")
+    mask_people: bool = key(
+        True, "keypoints inside person boxes are not used (where boxes are given)",
+        note="People move: their keypoints would pull the pose and enter the map. The mission "
+             "runs the detector first on each frame and gives SLAM its boxes.")
 
     match_max_hamming: int = key(
         80, "descriptor distance accepted when searching by projection", lo=1,

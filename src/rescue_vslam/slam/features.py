@@ -2,6 +2,7 @@
 cell and level first, then the second best …, as ORB-SLAM's distribution aims for), and
 vectorised Hamming distances."""
 
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -79,6 +80,14 @@ def pyramid_to_image_maps(width: int, height: int, scale_factor: float, n_levels
     return maps
 
 
+def inside_boxes(xy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Bool per point of ``xy`` (N x 2 pixels): inside any of ``boxes`` (M x 4: x1, y1, x2,
+    y2; edges included)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    x, y = xy[:, 0:1], xy[:, 1:2]
+    return np.any((x >= b[:, 0]) & (x <= b[:, 2]) & (y >= b[:, 1]) & (y <= b[:, 3]), axis=1)
+
+
 class OrbExtractor:
     def __init__(self, n_features: int = 2000, scale_factor: float = 1.2, n_levels: int = 8,
                  fast_threshold: int = 12, cell_px: int = 32, oversample: float = 1.6,
@@ -125,7 +134,10 @@ class OrbExtractor:
         return np.c_[m[:, 0] * level_xy[:, 0] + m[:, 1], m[:, 2] * level_xy[:, 1] + m[:, 3]]
 
     def extract(self, image: np.ndarray, camera: PinholeCamera, index: int = 0,
-                timestamp: float = 0.0) -> Frame:
+                timestamp: float = 0.0, exclude_boxes: Optional[np.ndarray] = None) -> Frame:
+        """The frame's keypoints and descriptors. ``exclude_boxes`` (N x 4: x1, y1, x2, y2 in
+        image pixels) are regions whose keypoints are dropped before the grid picks the
+        frame's budget (people, who move: ``mask_people``)."""
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         # one pass (detectAndCompute: one pyramid), then the grid picks among the candidates
         kps, desc = self.orb.detectAndCompute(gray, None)
@@ -137,6 +149,9 @@ class OrbExtractor:
         resp = np.array([k.response for k in kps], dtype=np.float64)
         octv = np.array([k.octave for k in kps], dtype=np.int64)
         xy = self.image_coordinates(xy, octv, size)
+        if exclude_boxes is not None and len(exclude_boxes):
+            outside = ~inside_boxes(xy, exclude_boxes)
+            xy, resp, octv, desc = xy[outside], resp[outside], octv[outside], desc[outside]
         keep = self.distribute(xy, resp, octv, gray.shape)
         uv = camera.undistort(xy[keep])
         return Frame(index, timestamp, uv, octv[keep], np.ascontiguousarray(desc[keep]),

@@ -14,7 +14,7 @@ map, mapper) are its own."""
 
 import queue
 import threading
-from typing import List, NamedTuple, Optional, Tuple
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -159,13 +159,17 @@ class SlamSystem:
         """Track one image; the camera-to-world pose (4x4) or None."""
         return self.process_frame(self.extract(image, timestamp))
 
-    def extract(self, image: np.ndarray, timestamp: float) -> Frame:
+    def extract(self, image: np.ndarray, timestamp: float,
+                people: Optional[np.ndarray] = None) -> Frame:
         """The image's ORB features (OpenCV releases the GIL: a caller may extract the next
-        image in another thread while this one is tracked). Call in frame order."""
+        image in another thread while this one is tracked). Call in frame order. ``people``:
+        the frame's person boxes (N x 4, x1 y1 x2 y2 pixels); with ``mask_people`` their
+        keypoints are not used for tracking or mapping."""
         index = self._n_extracted
         self._n_extracted += 1
+        exclude = people if self.p.mask_people else None
         with self.timers.time("features"):
-            return self.extractor.extract(image, self.camera, index, timestamp)
+            return self.extractor.extract(image, self.camera, index, timestamp, exclude)
 
     def process_frame(self, frame: Frame) -> Optional[np.ndarray]:
         """Track one frame from :meth:`extract`; the camera-to-world pose (4x4) or None."""
@@ -412,6 +416,24 @@ class SlamSystem:
         with self.map.lock:
             kfs = sorted(self.map.good_keyframes(), key=lambda k: k.frame_index)
             return [(k.frame_index, k.timestamp, inv_T(k.T_cw)) for k in kfs]
+
+    def reference_keyframe(self) -> Optional[Tuple[int, np.ndarray]]:
+        """The keyframe the last frame was tracked against: (its id, its camera-to-world pose
+        now), or None before the map starts or while LOST. Something placed from that frame
+        can be stored relative to it and follow it when the map moves (loop closures)."""
+        with self.map.lock:
+            if self.state != TrackingState.TRACKING:
+                return None
+            ref = self.tracker.reference or self.last_kf
+            if ref is None:
+                return None
+            return ref.id, inv_T(self.map.resolved_pose(ref.id))
+
+    def keyframe_poses(self) -> Dict[int, np.ndarray]:
+        """Every keyframe's id -> its camera-to-world pose now (keyframes culled since then
+        resolve to the pose they would have had)."""
+        with self.map.lock:
+            return {k: inv_T(self.map.resolved_pose(k)) for k in list(self.map.keyframes)}
 
     def map_points(self) -> np.ndarray:
         with self.map.lock:

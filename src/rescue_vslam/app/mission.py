@@ -1,0 +1,266 @@
+"""``./rescue mission``: the whole system offline, without ROS (docs/interfaces.md §6).
+
+Per frame: the detector first (its boxes go to SLAM, which does not use keypoints inside them:
+``mask_people``), then SLAM tracks the frame, the paper's per-frame ranking is planned
+(recommendations.csv, annotated.mp4), and every person is placed in the SLAM world at their
+foot point and handed to the survivor tracker. Detection and feature extraction of the next
+frame run in a second thread while this one is tracked (OpenVINO and OpenCV release the GIL).
+
+Units: SLAM keeps its own map units; the mission works in a metric view of that map. With
+``camera_height_m`` the view's scale comes from the ground plane (a :class:`ScaleKeeper` fed
+with the latest keyframes' map points, re-estimated at every new keyframe, so the survivors
+follow the scale as it is corrected) and at the end from the final map; without it the view
+is the map's own units (``scale=1``). Survivors are stored relative to the keyframe they were
+seen from and follow it when the map moves (loop closures, the final bundle adjustment).
+"""
+
+import os
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+import numpy as np
+
+from rescue_vslam.app.modes import AnnotationWriter, warn
+from rescue_vslam.detection.detector import Detector
+from rescue_vslam.errors import InputError
+from rescue_vslam.io.media import open_frames, read_mask
+from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, ensure_dir
+from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
+from rescue_vslam.params.loader import load_config, load_params
+from rescue_vslam.planning.occupancy import build_occupancy
+from rescue_vslam.planning.plan import plan_frame
+from rescue_vslam.slam.camera import load_calibration, scale_for_size
+from rescue_vslam.slam.evaluation import evaluate_against_kitti, read_kitti_poses
+from rescue_vslam.slam.place_recognition import vocabulary_for
+from rescue_vslam.slam.system import SlamSystem
+from rescue_vslam.survivors.csvfile import write_survivors_csv
+from rescue_vslam.survivors.ground import ScaleKeeper, fit_ground_plane, metric_scale
+from rescue_vslam.survivors.placement import place_person
+from rescue_vslam.survivors.tracker import Sighting, SurvivorTracker
+
+RECENT_KEYFRAMES = 12     # the part of the map the scale is kept on (drift is local)
+
+
+def scaled_pose(T: np.ndarray, s: float) -> np.ndarray:
+    """A camera-to-world pose in a map scaled by ``s`` about the world origin."""
+    out = np.array(T, dtype=np.float64)
+    out[:3, 3] *= s
+    return out
+
+
+class MetricView:
+    """The SLAM map seen in metres: the scale, the ground plane and the map points as of the
+    last keyframe (refreshed by :meth:`refresh` when the map has a new keyframe)."""
+
+    def __init__(self, system: SlamSystem, camera_height_m: Optional[float], seed: int = 0):
+        self.system = system
+        self.keeper = ScaleKeeper(camera_height_m, rng=seed) if camera_height_m else None
+        self.scale = 1.0
+        self.plane = None
+        self.points = np.zeros((0, 3))
+        self._keyframes = -1
+
+    def refresh(self, tracker: SurvivorTracker) -> None:
+        keyframes = self.system.status().keyframes
+        if keyframes == self._keyframes:
+            return
+        self._keyframes = keyframes
+        poses = self.system.keyframe_poses()
+        points = self.system.map_points()
+        if self.keeper is not None and len(poses) >= 2 and len(points):
+            recent = [scaled_pose(poses[k], self.scale) for k in sorted(poses)[-RECENT_KEYFRAMES:]]
+            correction = self.keeper.update(points * self.scale, recent)
+            self.scale *= correction
+        else:
+            correction = 1.0
+        self.points = points * self.scale
+        all_poses = [scaled_pose(T, self.scale) for T in poses.values()]
+        self.plane = fit_ground_plane(self.points, all_poses, rng=0) if len(all_poses) >= 2 else None
+        # the map may have moved (BA, loop closure) and its scale changed: survivors follow
+        tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], self.scale),
+                         scale=correction)
+
+    def final_scale(self, camera_height_m: Optional[float]) -> Tuple[float, bool]:
+        """The scale of the whole final map (the one the output files are written in), and
+        whether it is metric (a ground plane was found, at the end or during the run)."""
+        if not camera_height_m:
+            return 1.0, False
+        poses = list(self.system.keyframe_poses().values())
+        points = self.system.map_points()
+        plane = fit_ground_plane(points, poses, rng=0) if len(poses) >= 2 and len(points) else None
+        during = self.keeper is not None and self.keeper.initialised
+        if plane is not None:
+            try:
+                return metric_scale(plane, np.array([T[:3, 3] for T in poses]),
+                                    camera_height_m), True
+            except ValueError:
+                pass
+        warn("no ground plane in the final map: %s" % (
+            "outputs keep the scale kept during the run" if during
+            else "outputs are in map units, not metres"))
+        return self.scale, during
+
+
+def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: float):
+    """(index, BGR image, detections, SLAM frame) per image; the next one is read, detected
+    and extracted in a second thread while the caller tracks the current one."""
+    def read_next():
+        item = next(frames, None)
+        if item is None:
+            return None
+        index, image = item
+        detections = detector.detect(image)
+        boxes = np.array([[d.x1, d.y1, d.x2, d.y2] for d in detections]).reshape(-1, 4)
+        return index, image, detections, system.extract(image, index / fps, people=boxes)
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="detect-extract") as pool:
+        pending = pool.submit(read_next)
+        while True:
+            item = pending.result()
+            if item is None:
+                return
+            pending = pool.submit(read_next)
+            yield item
+
+
+def run_mission(source: str, calib: str, out_dir: str = "out/mission",
+                camera_height_m: Optional[float] = None, mask_path: Optional[str] = None,
+                max_frames: Optional[int] = None, model: Optional[str] = None,
+                config: Optional[str] = None, slam_config: Optional[str] = None,
+                slam_overrides: Optional[Mapping[str, Any]] = None, gt: Optional[str] = None,
+                detector: Optional[Detector] = None, progress: Optional[bool] = None,
+                seed: int = 0) -> Dict[str, Any]:
+    """Run the mission on ``source``; writes the files of docs/interfaces.md §6 into
+    ``out_dir`` and returns a summary (the summary line's numbers and more)."""
+    cfg = load_config(config, {"model_path": model} if model else None)
+    overrides = dict(slam_overrides or {})
+    if camera_height_m is not None:
+        overrides["camera_height_m"] = camera_height_m
+    params = load_params(slam_config, overrides)
+    camera = load_calibration(calib)
+    frames = open_frames(source, max_frames, "bgr", devices=False)
+    width, height = frames.size
+    camera = scale_for_size(camera, frames.size)
+    fps = frames.fps or 10.0
+    mask = read_mask(mask_path, width, height) if mask_path else None
+    occupancy = build_occupancy(mask, cfg.nav_rows, cfg.nav_cols)
+    gt_poses = read_kitti_poses(gt) if gt else None
+    ensure_dir(out_dir)
+    detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes)
+    system = SlamSystem(camera, params, vocabulary_for(params), seed)
+    tracker = SurvivorTracker(fps=fps)
+    view = MetricView(system, params.camera_height_m, seed)
+    K = camera.K
+    dist = camera.dist if camera.has_distortion else None
+    video = AnnotationWriter(AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), fps), cfg)
+    csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
+    from tqdm import tqdm
+    bar = tqdm(total=frames.expected_count or None, unit="frame", desc="mission",
+               disable=not (sys.stderr.isatty() if progress is None else progress),
+               dynamic_ncols=True)
+    n = 0
+    t0 = time.perf_counter()
+    try:
+        for index, image, detections, frame in _detect_and_extract(system, detector,
+                                                                   frames.frames(), fps):
+            pose = system.process_frame(frame)
+            plan = plan_frame(detections, width, height, cfg, occupancy=occupancy)
+            csv_out.write_frame(index, plan)
+            video.write(image, plan)
+            if pose is not None:
+                view.refresh(tracker)
+                ref = system.reference_keyframe()
+                T_wc = scaled_pose(pose, view.scale)
+                sightings = []
+                for det in detections:
+                    placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, view.plane,
+                                          view.points, (width, height), dist=dist)
+                    if placed is not None:
+                        sightings.append(Sighting.from_placement(placed, det.confidence))
+                if sightings:
+                    if ref is None:
+                        tracker.update(index, sightings)
+                    else:
+                        tracker.update(index, sightings, keyframe_id=ref[0],
+                                       keyframe_pose=scaled_pose(ref[1], view.scale))
+            n += 1
+            bar.update(1)
+        t_loop = time.perf_counter()
+        system.finish()
+    finally:
+        bar.close()
+        csv_out.close()
+        video.close()
+        system.close()
+    # the outputs in the final map's metric scale; survivors follow their keyframes there
+    s, metric = view.final_scale(params.camera_height_m)
+    poses = system.keyframe_poses()
+    tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], s),
+                     scale=s / view.scale)
+    traj = [(i, t, scaled_pose(T, s)) for i, t, T in system.trajectory()]
+    kfs = [(i, t, scaled_pose(T, s)) for i, t, T in system.keyframe_trajectory()]
+    points = system.map_points() * s
+    survivors = tracker.survivors()
+    atomic_write(os.path.join(out_dir, "trajectory_tum.txt"), tum_text(traj))
+    atomic_write(os.path.join(out_dir, "keyframes_tum.txt"), tum_text(kfs))
+    atomic_write(os.path.join(out_dir, "map_points.ply"), ply_text(points))
+    write_survivors_csv(os.path.join(out_dir, "survivors.csv"), survivors)
+    from rescue_vslam.viz.mission_map import save_mission_map
+    save_mission_map(os.path.join(out_dir, "mission_map.png"), traj, points, survivors,
+                     metric=metric)
+    status = system.status()
+    loop_s = t_loop - t0
+    summary = {"frames": n, "keyframes": status.keyframes, "points": int(len(points)),
+               "loops": status.loop_closures, "survivors": len(survivors), "scale": s,
+               "metric": metric,
+               "fps": n / loop_s if loop_s > 0 else 0.0, "frames_with_pose": len(traj),
+               "survivor_list": survivors, "trajectory": traj}
+    if gt_poses is not None:
+        ev = evaluate_against_kitti(traj, gt_poses, fps)
+        summary["ate"] = ev["ate_rmse"] if ev else float("nan")
+    return summary
+
+
+def summary_line(summary: Mapping[str, Any]) -> str:
+    line = ("frames=%d keyframes=%d points=%d loops=%d survivors=%d scale=%.4g fps=%.1f"
+            % (summary["frames"], summary["keyframes"], summary["points"], summary["loops"],
+               summary["survivors"], summary["scale"], summary["fps"]))
+    if "ate" in summary:
+        line += " ate=%.4f" % summary["ate"]
+    return line
+
+
+def add_mission_parser(subparsers) -> None:
+    from rescue_vslam.app.slam_cli import _positive_float, _positive_int
+    p = subparsers.add_parser(
+        "mission", help="SLAM + detection + survivors on the map, offline (no ROS)",
+        description="The whole system offline: SLAM, person detection, survivors placed and "
+                    "tracked on the map, the paper's per-frame ranking. Writes "
+                    "trajectory_tum.txt, keyframes_tum.txt, map_points.ply, survivors.csv, "
+                    "recommendations.csv, annotated.mp4 and mission_map.png to --out.")
+    p.add_argument("source", metavar="SOURCE", help="folder of images or a video file")
+    p.add_argument("--calib", required=True, help="KITTI calib.txt or ROS camera_info YAML")
+    p.add_argument("--camera-height", type=_positive_float, default=None, metavar="M",
+                   help="camera height above the floor in metres: makes the map metric")
+    p.add_argument("--mask", default=None, help="obstacle mask for the per-frame planner")
+    p.add_argument("--out", default="out/mission", help="output folder (default out/mission)")
+    p.add_argument("--max-frames", type=_positive_int, default=None, metavar="N")
+    p.add_argument("--model", default=None, help="YOLO model")
+    p.add_argument("--config", default=None, help="YAML overriding keys of config/rescue.yaml")
+    p.add_argument("--slam-config", default=None, help="YAML overriding keys of config/slam.yaml")
+    p.add_argument("--gt", default=None, metavar="POSES", help="KITTI poses.txt: print the ATE")
+    p.add_argument("--no-mask-people", action="store_true",
+                   help="SLAM uses keypoints inside person boxes too")
+
+
+def run_mission_command(args) -> int:
+    overrides = {"mask_people": False} if args.no_mask_people else None
+    if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise InputError("output path is not a folder: %s" % args.out)
+    summary = run_mission(args.source, args.calib, args.out, args.camera_height, args.mask,
+                          args.max_frames, args.model, args.config, args.slam_config,
+                          overrides, args.gt)
+    print(summary_line(summary), flush=True)
+    return 0

@@ -1,0 +1,64 @@
+"""./rescue mission on a short generated rescue scenario: the files of docs/interfaces.md §6,
+SLAM blind to people (mask_people), survivors on the map."""
+
+import csv
+import os
+
+import numpy as np
+import pytest
+
+from rescue_vslam.slam.camera import PinholeCamera
+from rescue_vslam.slam.features import OrbExtractor, inside_boxes
+
+SURVIVORS_HEADER = "id,x,y,z,first_frame,last_frame,frames_seen,best_confidence,moving"
+
+
+def test_inside_boxes_counts_edges_and_any_box():
+    xy = np.array([[5.0, 5.0], [10.0, 10.0], [10.1, 5.0], [50.0, 50.0]])
+    boxes = np.array([[0, 0, 10, 10], [45, 45, 55, 55]])
+    assert inside_boxes(xy, boxes).tolist() == [True, True, False, True]
+    assert inside_boxes(xy, np.zeros((0, 4))).tolist() == [False] * 4
+
+
+def test_extractor_drops_keypoints_inside_person_boxes():
+    rng = np.random.default_rng(3)
+    image = (rng.random((240, 320)) * 255).astype(np.uint8)
+    image = np.kron(image[::4, ::4], np.ones((4, 4), dtype=np.uint8))
+    camera = PinholeCamera(300.0, 300.0, 159.5, 119.5, 320, 240)
+    ex = OrbExtractor(n_features=500)
+    box = np.array([[100.0, 40.0, 200.0, 200.0]])
+    plain = ex.extract(image, camera)
+    masked = ex.extract(image, camera, exclude_boxes=box)
+    assert inside_boxes(plain.uv, box).sum() > 20          # the box had keypoints
+    assert inside_boxes(masked.uv, box).sum() == 0         # none left inside it
+    assert len(masked) > 0.5 * len(plain)                  # the budget went elsewhere
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory, vtest_path):
+    from rescue_vslam.scenario import generate
+    out = str(tmp_path_factory.mktemp("scn") / "s0")
+    generate(out, seed=0, frames=60, video=vtest_path)
+    return out
+
+
+def test_mission_writes_every_file_and_places_people(scenario, tmp_path, detector):
+    from rescue_vslam.app.mission import run_mission, summary_line
+    import json
+    info = json.load(open(os.path.join(scenario, "scenario.json")))
+    out = str(tmp_path / "mission")
+    summary = run_mission(os.path.join(scenario, "images"), os.path.join(scenario, "calib.txt"),
+                          out, camera_height_m=info["camera_height_m"], detector=detector,
+                          gt=os.path.join(scenario, "poses.txt"), progress=False)
+    for name in ("trajectory_tum.txt", "keyframes_tum.txt", "map_points.ply", "survivors.csv",
+                 "recommendations.csv", "annotated.mp4", "mission_map.png"):
+        assert os.path.getsize(os.path.join(out, name)) > 0, name
+    with open(os.path.join(out, "survivors.csv")) as handle:
+        rows = list(csv.reader(handle))
+    assert ",".join(rows[0]) == SURVIVORS_HEADER
+    assert len(rows) - 1 == summary["survivors"]
+    line = summary_line(summary)
+    for key in ("frames=", "keyframes=", "points=", "loops=", "survivors=", "scale=", "fps="):
+        assert key in line
+    assert summary["frames"] == 60 and summary["frames_with_pose"] >= 50
+    assert summary["ate"] < 0.5          # metres, Sim(3): tracking held on the scenario
