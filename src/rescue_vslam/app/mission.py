@@ -17,12 +17,12 @@ seen from and follow it when the map moves (loop closures, the final bundle adju
 import os
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
 from rescue_vslam.app.modes import AnnotationWriter, warn
+from rescue_vslam.app.slam_mode import prefetched
 from rescue_vslam.detection.detector import Detector
 from rescue_vslam.errors import InputError
 from rescue_vslam.io.media import open_frames, read_mask
@@ -106,23 +106,13 @@ class MetricView:
 def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: float):
     """(index, BGR image, detections, SLAM frame) per image; the next one is read, detected
     and extracted in a second thread while the caller tracks the current one."""
-    def read_next():
-        item = next(frames, None)
-        if item is None:
-            return None
+    def work(item):
         index, image = item
         detections = detector.detect(image)
         boxes = np.array([[d.x1, d.y1, d.x2, d.y2] for d in detections]).reshape(-1, 4)
         return index, image, detections, system.extract(image, index / fps, people=boxes)
 
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="detect-extract") as pool:
-        pending = pool.submit(read_next)
-        while True:
-            item = pending.result()
-            if item is None:
-                return
-            pending = pool.submit(read_next)
-            yield item
+    return prefetched(frames, work, "detect-extract")
 
 
 def run_mission(source: str, calib: str, out_dir: str = "out/mission",

@@ -5,7 +5,7 @@ atomically once everything has succeeded."""
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Dict, Iterator, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, Iterator, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -100,25 +100,32 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     return summary
 
 
+def prefetched(items: Iterator[Any], work: Callable[[Any], Any],
+               name: str = "prefetch") -> Iterator[Any]:
+    """``work(item)`` for each item, in order, the next one computed in a second thread while
+    the caller uses the current one (OpenCV and OpenVINO release the GIL)."""
+    def next_result() -> Any:
+        item = next(items, _END)
+        return _END if item is _END else work(item)
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix=name) as pool:
+        pending = pool.submit(next_result)
+        while True:
+            result = pending.result()
+            if result is _END:
+                return
+            pending = pool.submit(next_result)
+            yield result
+
+
+_END = object()
+
+
 def prefetched_frames(system: SlamSystem, images: Iterator[Tuple[int, np.ndarray]], fps: float
                       ) -> Iterator[Frame]:
     """The frames of ``images`` with their features, the next image read and extracted in a
-    second thread while the caller tracks the current one (OpenCV releases the GIL)."""
-    def read_next() -> Optional[Frame]:
-        item = next(images, None)
-        if item is None:
-            return None
-        i, img = item
-        return system.extract(img, i / fps)
-
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="features") as pool:
-        pending = pool.submit(read_next)
-        while True:
-            frame = pending.result()
-            if frame is None:
-                return
-            pending = pool.submit(read_next)
-            yield frame
+    second thread while the caller tracks the current one."""
+    return prefetched(images, lambda item: system.extract(item[1], item[0] / fps), "features")
 
 
 def summary_line(summary: Mapping[str, Any]) -> str:

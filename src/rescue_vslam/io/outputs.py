@@ -36,20 +36,41 @@ def _umask_mode() -> int:
     return 0o666 & ~umask
 
 
-def atomic_write_bytes(path: str, data: bytes) -> None:
+def atomic_write_bytes(path: str, data: bytes, durable: bool = False) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename (with
-    the usual file mode: mkstemp alone would leave it 0600)."""
+    the usual file mode: mkstemp alone would leave it 0600). ``durable``: the file fsync'd
+    before the rename and the folder after it."""
     folder = os.path.dirname(os.path.abspath(path))
     handle, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", dir=folder)
     try:
         with os.fdopen(handle, "wb") as out:
             out.write(data)
+            if durable:
+                out.flush()
+                os.fsync(out.fileno())
         os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    if durable:
+        _fsync_folder(folder)
+
+
+def _fsync_folder(folder: str) -> None:
+    """The folder's entries on disk (so a rename into it survives a power loss); best effort
+    where a file system cannot sync a folder."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def atomic_write_image(path: str, image: np.ndarray) -> None:

@@ -4,12 +4,11 @@ file in the same folder, fsync'd and renamed into place, so a reader never sees 
 
 import csv
 import io
-import os
-import tempfile
 from typing import Iterable, List
 
 import numpy as np
 
+from rescue_vslam.io.outputs import atomic_write_bytes
 from rescue_vslam.survivors.tracker import Survivor
 
 SURVIVORS_HEADER = ["id", "x", "y", "z", "first_frame", "last_frame", "frames_seen",
@@ -31,40 +30,10 @@ def survivors_csv_text(survivors: Iterable[Survivor]) -> str:
     return buffer.getvalue()
 
 
-def _umask_mode() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 def write_survivors_csv(path: str, survivors: Iterable[Survivor]) -> None:
-    """Write ``survivors.csv`` atomically: temp file in the same folder, fsync, rename (and
-    the folder fsync'd so the rename survives a power loss)."""
-    data = survivors_csv_text(survivors).encode()
-    folder = os.path.dirname(os.path.abspath(path))
-    handle, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp",
-                                   dir=folder)
-    try:
-        with os.fdopen(handle, "wb") as out:
-            out.write(data)
-            out.flush()
-            os.fsync(out.fileno())
-        os.chmod(tmp, _umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    try:
-        dir_fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dir_fd)
-    except OSError:
-        pass
-    finally:
-        os.close(dir_fd)
+    """Write ``survivors.csv`` atomically and durably: temp file in the same folder, fsync,
+    rename, the folder fsync'd so the rename survives a power loss."""
+    atomic_write_bytes(path, survivors_csv_text(survivors).encode(), durable=True)
 
 
 def read_survivors_csv(path: str) -> List[Survivor]:
