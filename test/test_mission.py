@@ -62,3 +62,18 @@ def test_mission_writes_every_file_and_places_people(scenario, tmp_path, detecto
         assert key in line
     assert summary["frames"] == 60 and summary["frames_with_pose"] >= 50
     assert summary["ate"] < 0.5          # metres, Sim(3): tracking held on the scenario
+
+
+def test_survivor_ids_are_drawn_over_their_boxes_only():
+    from rescue_vslam.app.mission import label_survivors
+    from rescue_vslam.detection.detector import make_detection
+    image = np.zeros((240, 320, 3), dtype=np.uint8)
+    dets = [make_detection(0, "person", 0.9, 40, 60, 80, 200),
+            make_detection(0, "person", 0.8, 200, 60, 240, 200)]
+    assert label_survivors(image, dets, {}) is image
+    out = label_survivors(image, dets, {1: 7})
+    assert image.max() == 0                              # the frame itself is unchanged
+    drawn = np.argwhere(out.max(axis=2) > 0)
+    assert len(drawn) > 0
+    assert drawn[:, 1].min() >= 195 and 120 < drawn[:, 0].min() and drawn[:, 0].max() <= 200
+    # inside the bottom of the second box only

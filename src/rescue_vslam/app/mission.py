@@ -103,6 +103,25 @@ class MetricView:
         return self.scale, during
 
 
+def label_survivors(image: np.ndarray, detections, ids: Mapping[int, int]) -> np.ndarray:
+    """The frame with "S<id>" inside the bottom of each detection's box that is a confirmed
+    survivor (the overlays label the box's top), for annotated.mp4; a copy, the frame itself
+    is unchanged."""
+    if not ids:
+        return image
+    import cv2
+    out = image.copy()
+    scale = max(0.5, min(1.2, image.shape[1] / 900.0))
+    for k, sid in ids.items():
+        det = detections[k]
+        org = (int(det.x1) + 4, min(int(det.y2), image.shape[0]) - 8)
+        text = "S%d" % sid
+        cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 4, cv2.LINE_AA)
+        cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 255, 255), 2,
+                    cv2.LINE_AA)
+    return out
+
+
 def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: float):
     """(index, BGR image, detections, SLAM frame) per image; the next one is read, detected
     and extracted in a second thread while the caller tracks the current one."""
@@ -158,23 +177,26 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
             pose = system.process_frame(frame)
             plan = plan_frame(detections, width, height, cfg, occupancy=occupancy)
             csv_out.write_frame(index, plan)
-            video.write(image, plan)
+            ids = {}  # type: Dict[int, int]  # detection index -> survivor id
             if pose is not None:
                 view.refresh(tracker)
                 ref = system.reference_keyframe()
                 T_wc = scaled_pose(pose, view.scale)
-                sightings = []
-                for det in detections:
+                sightings, placed_of = [], []
+                for k, det in enumerate(detections):
                     placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, view.plane,
                                           view.points, (width, height), dist=dist)
                     if placed is not None:
                         sightings.append(Sighting.from_placement(placed, det.confidence))
+                        placed_of.append(k)
                 if sightings:
                     if ref is None:
-                        tracker.update(index, sightings)
+                        got = tracker.update(index, sightings)
                     else:
-                        tracker.update(index, sightings, keyframe_id=ref[0],
-                                       keyframe_pose=scaled_pose(ref[1], view.scale))
+                        got = tracker.update(index, sightings, keyframe_id=ref[0],
+                                             keyframe_pose=scaled_pose(ref[1], view.scale))
+                    ids = {k: i for k, i in zip(placed_of, got) if i is not None}
+            video.write(label_survivors(image, detections, ids), plan)
             n += 1
             bar.update(1)
         t_loop = time.perf_counter()
