@@ -120,3 +120,15 @@ def test_bad_arguments(tmp_path, files):
     assert_input_error(run_cli("image"), "image")
     assert_input_error(run_cli("image", files["small"], "--speed", "3"), "--speed")
     assert_input_error(run_cli("teleport"), "teleport")
+
+
+def test_an_output_path_that_is_a_file_is_one_input_error(tmp_path):
+    from rescue_vslam.errors import InputError
+    from rescue_vslam.io.outputs import check_output_dir, ensure_dir
+    blocker = tmp_path / "out"
+    blocker.write_text("not a folder")
+    for check in (check_output_dir, ensure_dir):
+        with pytest.raises(InputError, match="output path is not a folder: .*out"):
+            check(str(blocker))
+    assert blocker.read_text() == "not a folder"
+    assert check_output_dir(str(tmp_path / "new")) == str(tmp_path / "new")

@@ -1,7 +1,5 @@
 """Shared fixtures: synthetic sequences rendered once per session, the KITTI data if present."""
 
-import os
-
 import pytest
 
 import synthetic

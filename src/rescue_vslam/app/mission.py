@@ -24,7 +24,6 @@ import numpy as np
 from rescue_vslam.app.modes import AnnotationWriter, warn
 from rescue_vslam.app.slam_mode import prefetched
 from rescue_vslam.detection.detector import Detector
-from rescue_vslam.errors import InputError
 from rescue_vslam.io.media import open_frames, read_mask
 from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, ensure_dir
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
@@ -269,8 +268,6 @@ def add_mission_parser(subparsers) -> None:
 
 def run_mission_command(args) -> int:
     overrides = {"mask_people": False} if args.no_mask_people else None
-    if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise InputError("output path is not a folder: %s" % args.out)
     summary = run_mission(args.source, args.calib, args.out, args.camera_height, args.mask,
                           args.max_frames, args.model, args.config, args.slam_config,
                           overrides, args.gt)

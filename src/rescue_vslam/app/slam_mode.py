@@ -14,6 +14,7 @@ from rescue_vslam.slam.camera import load_calibration, scale_for_size
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.evaluation import ate, evaluate_against_kitti, read_kitti_poses
 from rescue_vslam.io.media import open_frames
+from rescue_vslam.io.outputs import check_output_dir
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
 from rescue_vslam.params.loader import load_params
 from rescue_vslam.slam.place_recognition import vocabulary_for
@@ -37,8 +38,7 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     gt_poses = read_kitti_poses(gt) if gt else None
     vocab = vocabulary_for(params)
     if out_dir:
-        if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-            raise InputError("output path is not a folder: %s" % out_dir)
+        check_output_dir(out_dir)
     t_setup = time.perf_counter()
     system = SlamSystem(camera, params, vocab, seed)
     t_start = time.perf_counter()

@@ -20,7 +20,16 @@ REFERENCE_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 REFERENCE_FILES = ("sector_map.png", "navigation_map.png", "cost_heatmap.png", "cost_surface.png")
 
 
+def check_output_dir(path: str) -> str:
+    """The path, unless something that is not a folder stands there (an InputError): for a
+    check before a run that makes the folder only at its end."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise InputError("output path is not a folder: %s" % path)
+    return path
+
+
 def ensure_dir(path: str) -> str:
+    check_output_dir(path)
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:
