@@ -17,7 +17,7 @@ seen from and follow it when the map moves (loop closures, the final bundle adju
 import os
 import sys
 import time
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 
@@ -35,72 +35,9 @@ from rescue_vslam.slam.evaluation import evaluate_against_kitti, read_kitti_pose
 from rescue_vslam.slam.place_recognition import vocabulary_for
 from rescue_vslam.slam.system import SlamSystem
 from rescue_vslam.survivors.csvfile import write_survivors_csv
-from rescue_vslam.survivors.ground import ScaleKeeper, fit_ground_plane, metric_scale
+from rescue_vslam.survivors.metric import MetricView, scaled_pose
 from rescue_vslam.survivors.placement import place_person
 from rescue_vslam.survivors.tracker import Sighting, SurvivorTracker
-
-RECENT_KEYFRAMES = 12     # the part of the map the scale is kept on (drift is local)
-
-
-def scaled_pose(T: np.ndarray, s: float) -> np.ndarray:
-    """A camera-to-world pose in a map scaled by ``s`` about the world origin."""
-    out = np.array(T, dtype=np.float64)
-    out[:3, 3] *= s
-    return out
-
-
-class MetricView:
-    """The SLAM map seen in metres: the scale, the ground plane and the map points as of the
-    last keyframe (refreshed by :meth:`refresh` when the map has a new keyframe)."""
-
-    def __init__(self, system: SlamSystem, camera_height_m: Optional[float], seed: int = 0):
-        self.system = system
-        self.keeper = ScaleKeeper(camera_height_m, rng=seed) if camera_height_m else None
-        self.scale = 1.0
-        self.plane = None
-        self.points = np.zeros((0, 3))
-        self._keyframes = -1
-
-    def refresh(self, tracker: SurvivorTracker) -> None:
-        keyframes = self.system.status().keyframes
-        if keyframes == self._keyframes:
-            return
-        self._keyframes = keyframes
-        poses = self.system.keyframe_poses()
-        points = self.system.map_points()
-        if self.keeper is not None and len(poses) >= 2 and len(points):
-            recent = [scaled_pose(poses[k], self.scale) for k in sorted(poses)[-RECENT_KEYFRAMES:]]
-            correction = self.keeper.update(points * self.scale, recent)
-            self.scale *= correction
-        else:
-            correction = 1.0
-        self.points = points * self.scale
-        all_poses = [scaled_pose(T, self.scale) for T in poses.values()]
-        self.plane = fit_ground_plane(self.points, all_poses, rng=0) if len(all_poses) >= 2 else None
-        # the map may have moved (BA, loop closure) and its scale changed: survivors follow
-        tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], self.scale),
-                         scale=correction)
-
-    def final_scale(self, camera_height_m: Optional[float]) -> Tuple[float, bool]:
-        """The scale of the whole final map (the one the output files are written in), and
-        whether it is metric (a ground plane was found, at the end or during the run)."""
-        if not camera_height_m:
-            return 1.0, False
-        poses = list(self.system.keyframe_poses().values())
-        points = self.system.map_points()
-        plane = fit_ground_plane(points, poses, rng=0) if len(poses) >= 2 and len(points) else None
-        during = self.keeper is not None and self.keeper.initialised
-        if plane is not None:
-            try:
-                return metric_scale(plane, np.array([T[:3, 3] for T in poses]),
-                                    camera_height_m), True
-            except ValueError:
-                pass
-        warn("no ground plane in the final map: %s" % (
-            "outputs keep the scale kept during the run" if during
-            else "outputs are in map units, not metres"))
-        return self.scale, during
-
 
 def label_survivors(image: np.ndarray, detections, ids: Mapping[int, int]) -> np.ndarray:
     """The frame with "S<id>" inside the bottom of each detection's box that is a confirmed
@@ -159,7 +96,7 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
     detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes)
     system = SlamSystem(camera, params, vocabulary_for(params), seed)
     tracker = SurvivorTracker(fps=fps)
-    view = MetricView(system, params.camera_height_m, seed)
+    view = MetricView(system, params.camera_height_m, seed, warn=warn)
     K = camera.K
     dist = camera.dist if camera.has_distortion else None
     video = AnnotationWriter(AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), fps), cfg)
@@ -206,7 +143,7 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
         video.close()
         system.close()
     # the outputs in the final map's metric scale; survivors follow their keyframes there
-    s, metric = view.final_scale(params.camera_height_m)
+    s, metric = view.final_scale()
     poses = system.keyframe_poses()
     tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], s),
                      scale=s / view.scale)

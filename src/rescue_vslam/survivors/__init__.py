@@ -1,5 +1,5 @@
 """Survivors on the map, in metres (docs/interfaces.md §6), ROS-free: the ground plane from the SLAM map
-points and the metric scale it gives (:mod:`.ground`), a person's foot point in the world
+points and the metric scale it gives (:mod:`.ground`), the map seen in metres (:mod:`.metric`), a person's foot point in the world
 (:mod:`.placement`), sightings associated into survivors across frames and loop closures
 (:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only
 to undistort pixels when distortion coefficients are given)."""
@@ -8,12 +8,13 @@ from rescue_vslam.survivors.csvfile import (SURVIVORS_HEADER, read_survivors_csv
                                             survivors_csv_text, write_survivors_csv)
 from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, camera_height,
                                            down_axis, fit_ground_plane, metric_scale)
+from rescue_vslam.survivors.metric import MetricView, scaled_pose
 from rescue_vslam.survivors.placement import (GROUND, MAP_POINTS, Placement, feet_visible,
                                               ground_point, map_points_depth, place_person)
 from rescue_vslam.survivors.tracker import Sighting, Survivor, SurvivorTracker
 
 __all__ = ["GroundPlane", "ScaleKeeper", "camera_height", "down_axis", "fit_ground_plane",
-           "metric_scale", "Placement", "GROUND", "MAP_POINTS", "feet_visible", "ground_point",
+           "metric_scale", "MetricView", "scaled_pose", "Placement", "GROUND", "MAP_POINTS", "feet_visible", "ground_point",
            "map_points_depth", "place_person", "Sighting", "Survivor", "SurvivorTracker",
            "SURVIVORS_HEADER", "survivors_csv_text", "write_survivors_csv",
            "read_survivors_csv"]

@@ -1,0 +1,92 @@
+"""The SLAM map seen in metres (docs/interfaces.md §6), shared by ``./rescue mission`` and
+slam_node: :class:`MetricView` keeps a scale for a running :class:`~rescue_vslam.slam.SlamSystem`
+without touching the map (SLAM keeps its own units), re-estimated at each new keyframe from the
+ground plane under the latest keyframes (:class:`~rescue_vslam.survivors.ground.ScaleKeeper`), so
+what is placed in the view follows the scale as it is corrected. Without ``camera_height_m``
+the view is the map's own units (scale 1)."""
+
+import sys
+from typing import Callable, Optional, Tuple
+
+import numpy as np
+
+from rescue_vslam.survivors.ground import ScaleKeeper, fit_ground_plane, metric_scale
+
+RECENT_KEYFRAMES = 12     # the part of the map the scale is kept on (drift is local)
+
+
+def scaled_pose(T: np.ndarray, s: float) -> np.ndarray:
+    """A camera-to-world pose in a map scaled by ``s`` about the world origin."""
+    out = np.array(T, dtype=np.float64)
+    out[:3, 3] *= s
+    return out
+
+
+class MetricView:
+    """The SLAM map seen in metres: the scale, the ground plane and the map points as of the
+    last keyframe (refreshed by :meth:`refresh` when the map has a new keyframe)."""
+
+    def __init__(self, system, camera_height_m: Optional[float], seed: int = 0,
+                 warn: Optional[Callable[[str], None]] = None):
+        self.system = system
+        self.camera_height_m = camera_height_m
+        self._warn = warn or (lambda msg: print("warning: " + msg, file=sys.stderr))
+        self.keeper = ScaleKeeper(camera_height_m, rng=seed) if camera_height_m else None
+        self.scale = 1.0
+        self.plane = None
+        self.points = np.zeros((0, 3))
+        self._keyframes = -1
+
+    def refresh(self, tracker=None) -> float:
+        """Re-estimate after a new keyframe (nothing otherwise); returns the scale correction
+        applied (1.0 for none). A ``tracker`` (SurvivorTracker) has its survivors moved with
+        their keyframes and the scale."""
+        keyframes = self.system.status().keyframes
+        if keyframes == self._keyframes:
+            return 1.0
+        self._keyframes = keyframes
+        poses = self.system.keyframe_poses()
+        points = self.system.map_points()
+        if self.keeper is not None and len(poses) >= 2 and len(points):
+            recent = [scaled_pose(poses[k], self.scale) for k in sorted(poses)[-RECENT_KEYFRAMES:]]
+            correction = self.keeper.update(points * self.scale, recent)
+            self.scale *= correction
+        else:
+            correction = 1.0
+        self.points = points * self.scale
+        all_poses = [scaled_pose(T, self.scale) for T in poses.values()]
+        self.plane = fit_ground_plane(self.points, all_poses, rng=0) if len(all_poses) >= 2 else None
+        # the map may have moved (BA, loop closure) and its scale changed: survivors follow
+        if tracker is not None:
+            tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], self.scale),
+                             scale=correction)
+        return correction
+
+    @property
+    def metric(self) -> bool:
+        """Whether the view is in metres (a scale was set from a ground plane)."""
+        return self.keeper is not None and self.keeper.initialised
+
+    def final_scale(self) -> Tuple[float, bool]:
+        """The scale of the whole final map (the one the output files are written in), and
+        whether it is metric (a ground plane was found, at the end or during the run)."""
+        camera_height_m = self.camera_height_m
+        if not camera_height_m:
+            return 1.0, False
+        poses = list(self.system.keyframe_poses().values())
+        points = self.system.map_points()
+        plane = fit_ground_plane(points, poses, rng=0) if len(poses) >= 2 and len(points) else None
+        during = self.keeper is not None and self.keeper.initialised
+        if plane is not None:
+            try:
+                return metric_scale(plane, np.array([T[:3, 3] for T in poses]),
+                                    camera_height_m), True
+            except ValueError:
+                pass
+        self._warn("no ground plane in the final map: %s" % (
+            "outputs keep the scale kept during the run" if during
+            else "outputs are in map units, not metres"))
+        return self.scale, during
+
+
+__all__ = ["MetricView", "scaled_pose", "RECENT_KEYFRAMES"]
