@@ -175,6 +175,61 @@ def test_ransac_prefers_the_floor_to_a_big_table_top():
     assert abs(camera_height(plane, poses[0, :3, 3]) - h) < 1e-9
 
 
+def walled_corridor(rng, h, n_floor, n_wall, noise):
+    """A corridor 3 h wide: cameras walking down its middle, floor points and wall points
+    (each wall from the floor up to 2.5 h); (points, poses, G)."""
+    n_cam = 15
+    zs = np.linspace(0.0, 12 * h, n_cam)
+    poses_g = [camera_pose_g(rng.normal(0, 0.1 * h), z, rng.uniform(-20, 20), rng.uniform(-4, 4))
+               for z in zs]
+    floor = np.stack([rng.uniform(-1.5 * h, 1.5 * h, n_floor), h + rng.normal(0, noise, n_floor),
+                      rng.uniform(0, 14 * h, n_floor)], 1)
+    side = np.where(rng.random(n_wall) < 0.5, -1.5 * h, 1.5 * h)
+    wall = np.stack([side + rng.normal(0, noise, n_wall), h - rng.uniform(0, 2.5 * h, n_wall),
+                     rng.uniform(0, 14 * h, n_wall)], 1)
+    G = make_T(random_rotation(rng), rng.uniform(-5, 5, 3) * h)
+    return apply(G, np.concatenate([floor, wall])), np.array([G @ T for T in poses_g]), G
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_wall_dominated_map_still_has_its_floor(seed):
+    # a low camera in a corridor: 9 of 10 points below the cameras are on the walls (the
+    # rescue scenario's maps look like this); the floor is still the deepest dense layer
+    rng = np.random.default_rng(seed)
+    h = rng.uniform(0.3, 3.0)
+    points, poses, G = walled_corridor(rng, h, 200, 1800, 0.01 * h)
+    plane = fit_ground_plane(points, poses, rng=seed)
+    assert plane is not None
+    assert angle_deg(plane.normal, G[:3, :3] @ UP_G) < 2.0
+    assert np.median([camera_height(plane, T[:3, 3]) for T in poses]) == pytest.approx(h, rel=0.02)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_map_with_mild_scale_drift_gives_the_median_height(seed):
+    # monocular scale drift: along the path the floor lies 0.95 h ... 1.05 h under the cameras
+    # (in map units); the plane gives the cameras' median height
+    rng = np.random.default_rng(seed)
+    h, n_cam = rng.uniform(0.3, 3.0), 20
+    local = h * np.linspace(0.95, 1.05, n_cam)
+    xs = np.linspace(0.0, 20 * h, n_cam)
+    poses = np.array([camera_pose_g(x, 0.0, rng.uniform(-10, 10), rng.uniform(-3, 3)) for x in xs])
+    floor, wall = [], []
+    for x, hk in zip(xs, local):
+        m = 60
+        floor.append(np.stack([x + rng.uniform(-0.5, 0.5, m) * h, hk + rng.normal(0, 0.01 * hk, m),
+                               rng.uniform(0.5, 3.0, m) * h], 1))
+        wall.append(np.stack([x + rng.uniform(-0.5, 0.5, m) * h, hk - rng.uniform(0, 2.5 * hk, m),
+                              np.full(m, 3.0 * h)], 1))
+    G = make_T(random_rotation(rng), rng.uniform(-5, 5, 3) * h)
+    points = apply(G, np.concatenate(floor + wall))
+    poses = np.array([G @ T for T in poses])
+    plane = fit_ground_plane(points, poses, rng=seed)
+    assert plane is not None
+    assert angle_deg(plane.normal, G[:3, :3] @ UP_G) < 3.0
+    heights = [camera_height(plane, T[:3, 3]) for T in poses]
+    assert float(np.median(heights)) == pytest.approx(float(np.median(local)), rel=0.03)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_metric_scale_exact_without_noise_and_2pc_with(seed):
     rng = np.random.default_rng(seed)

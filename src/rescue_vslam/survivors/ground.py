@@ -112,37 +112,47 @@ def _fit_lsq(points: np.ndarray, up: np.ndarray):
     return n, -float(n @ centroid)
 
 
-def _nearest_centres(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+def _nearest_index(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
     if len(centres) == 1:
-        return np.repeat(centres, len(points), axis=0)
+        return np.zeros(len(points), dtype=np.intp)
     from scipy.spatial import cKDTree
-    _, idx = cKDTree(centres).query(points)
-    return centres[idx]
+    return cKDTree(centres).query(points)[1]
 
 
 def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
                      iterations: int = 200, threshold: Optional[float] = None,
-                     threshold_rel: float = 0.03, margin: Optional[float] = None,
-                     margin_rel: float = 0.25, max_tilt_deg: float = 25.0,
-                     min_inliers: int = 20, min_inlier_ratio: float = 0.2,
-                     max_below_ratio: float = 0.2, max_points: int = 3000
-                     ) -> Optional[GroundPlane]:
+                     threshold_rel: float = 0.04, margin: Optional[float] = None,
+                     margin_rel: float = 0.25, radius_rel: Optional[float] = 4.0,
+                     max_tilt_deg: float = 25.0, min_inliers: int = 20,
+                     min_peak_ratio: float = 1.5, max_below_ratio: float = 0.2,
+                     below_k: float = 3.0, below_weight: float = 2.0,
+                     max_points: int = 3000) -> Optional[GroundPlane]:
     """The ground plane of a map, or None when there is not enough support.
 
     ``points`` (N, 3) map points and ``poses_wc`` (M, 4, 4) camera-to-world poses (keyframes),
-    both in map units. Only points below the cameras are candidates: more than ``margin``
-    below the nearest camera centre along the cameras' average down axis. The map's length
-    unit ``s`` is the 80th percentile of those points' depth below their camera (about the
-    camera height where the floor is seen); ``threshold`` (inlier distance) and ``margin``
-    default to ``threshold_rel * s`` and ``margin_rel * s``.
+    both in map units. The floor is the deepest layer of points with support under the
+    cameras: nothing stands below the floor, and it is denser than what stands on it.
 
-    RANSAC over triples (``iterations`` of them, drawn from ``rng``: a Generator, a seed, or
-    None for seed 0) keeps planes within ``max_tilt_deg`` of the down axis and scores each by
-    its inliers minus the candidates below it (nothing stands under the floor, so a table top
-    or a strip across walls loses to the floor), then refits by least squares on the inliers.
-    The plane is rejected (None) when it has fewer than ``min_inliers`` inliers, an inlier
-    ratio under ``min_inlier_ratio``, more than ``max_below_ratio`` of the candidates below
-    it, a tilt over ``max_tilt_deg`` or the cameras not above it.
+    Each point is measured from its nearest camera centre (so a map whose scale drifts along
+    the path still shows one floor layer under every camera): candidates lie more than
+    ``margin`` below that camera along the cameras' average down axis and, with
+    ``radius_rel``, within ``radius_rel * s`` of it across (far floor points are the worst
+    triangulated). The map's length unit ``s`` is the 80th percentile of the below-camera
+    points' depth; ``threshold`` (the layer's half width) and ``margin`` default to
+    ``threshold_rel * s`` and ``margin_rel * s``.
+
+    RANSAC over triples of those camera-relative points (``iterations``, drawn from ``rng``:
+    a Generator, a seed, or None for seed 0) gives layers (a normal within ``max_tilt_deg`` of
+    the down axis, a depth below the cameras); each scores its inliers minus ``below_weight`` times the
+    candidates below it, so a table top or the walls' middle lose to the floor. The best is refitted by
+    least squares on its inliers. It is rejected (None) with fewer than ``min_inliers``
+    inliers, more than ``max_below_ratio`` of its inliers below it, fewer than
+    ``min_peak_ratio`` times the points of the layer of the same width just above it (a wall
+    whose foot is the lowest thing in the map is no floor), a tilt over ``max_tilt_deg`` or
+    the cameras not above it.
+
+    The returned plane is global (``normal . x + offset = 0``) with its offset set so that the
+    cameras' median height above it is the layer's depth below them.
     """
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     P = P[np.all(np.isfinite(P), axis=1)]
@@ -152,21 +162,26 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
     down = down_axis(T)
     up = -down
     centres = T[:, :3, 3]
-    depth = np.einsum("ij,j->i", P - _nearest_centres(P, centres), down)
+    rel = P - centres[_nearest_index(P, centres)]      # each point from its nearest camera
+    depth = rel @ down
     below = depth > 0
     if np.count_nonzero(below) < 3:
         return None
     s = float(np.percentile(depth[below], 80))
     thr = float(threshold) if threshold is not None else threshold_rel * s
     mar = float(margin) if margin is not None else margin_rel * s
-    cand = P[depth > mar]
+    keep = depth > mar
+    if radius_rel is not None:
+        across = np.linalg.norm(rel - np.multiply.outer(depth, down), axis=1)
+        keep &= across <= radius_rel * s
+    cand = rel[keep]
     n_cand = len(cand)
     if n_cand < max(3, min_inliers):
         return None
     gen = _rng(rng)
     sub = cand if n_cand <= max_points else cand[gen.choice(n_cand, max_points, replace=False)]
 
-    # RANSAC hypotheses, all at once.
+    # RANSAC hypotheses, all at once: a normal and the layer's height (negative: below).
     tri = sub[gen.integers(0, len(sub), size=(int(iterations), 3))]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     norms = np.linalg.norm(normals, axis=1)
@@ -174,17 +189,17 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
     normals = normals[ok] / norms[ok, None]
     normals[normals @ up < 0] *= -1
     cos_tilt = math.cos(math.radians(max_tilt_deg))
-    keep = normals @ up >= cos_tilt
-    normals = normals[keep]
+    tilt_ok = normals @ up >= cos_tilt
+    normals = normals[tilt_ok]
     if len(normals) == 0:
         return None
-    offsets = -np.einsum("ij,ij->i", normals, tri[ok][keep][:, 0])
+    offsets = -np.einsum("ij,ikj->ik", normals, tri[ok][tilt_ok]).mean(axis=1)
     best_score, best = -np.inf, None
     chunk = max(1, 2000000 // max(1, len(sub)))
     for start in range(0, len(normals), chunk):
         r = sub @ normals[start:start + chunk].T + offsets[start:start + chunk]
         score = (np.count_nonzero(np.abs(r) < thr, axis=0)
-                 - np.count_nonzero(r < -thr, axis=0))
+                 - below_weight * np.count_nonzero(r < -below_k * thr, axis=0))
         i = int(np.argmax(score))
         if score[i] > best_score:
             best_score, best = score[i], start + i
@@ -201,18 +216,17 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
             break
         inl = new
     r = cand @ n + d
-    inl = np.abs(r) < thr
-    n_inl = int(np.count_nonzero(inl))
-    ratio = n_inl / float(n_cand)
-    if n_inl < min_inliers or ratio < min_inlier_ratio:
+    n_inl = int(np.count_nonzero(np.abs(r) < thr))
+    n_below = int(np.count_nonzero(r < -below_k * thr))
+    n_above = int(np.count_nonzero((r >= thr) & (r < 3 * thr)))
+    if n_inl < min_inliers or n_below > max_below_ratio * n_inl:
         return None
-    if np.count_nonzero(r < -thr) > max_below_ratio * n_cand:
+    if n_inl < min_peak_ratio * n_above:
         return None
-    if n @ up < cos_tilt:
+    if n @ up < cos_tilt or not d > 0:       # d: the cameras' height above the layer
         return None
-    if not np.median(centres @ n + d) > 0:
-        return None
-    return GroundPlane(n, d, n_inl, ratio)
+    offset = d - float(np.median(centres @ n))
+    return GroundPlane(n, offset, n_inl, n_inl / float(n_cand))
 
 
 class ScaleKeeper:
