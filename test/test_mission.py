@@ -77,3 +77,25 @@ def test_survivor_ids_are_drawn_over_their_boxes_only():
     assert len(drawn) > 0
     assert drawn[:, 1].min() >= 195 and 120 < drawn[:, 0].min() and drawn[:, 0].max() <= 200
     # inside the bottom of the second box only
+
+
+def test_slam_mode_with_a_camera_height_is_metric(scenario, tmp_path):
+    # ./rescue slam --camera-height: the outputs in metres, from the final map's floor
+    import json
+    from rescue_vslam.app.slam_mode import run_slam, summary_line
+    from rescue_vslam.slam.evaluation import read_tum
+    info = json.load(open(os.path.join(scenario, "scenario.json")))
+    out = str(tmp_path / "slam")
+    summary = run_slam(os.path.join(scenario, "images"), os.path.join(scenario, "calib.txt"),
+                       out, gt=os.path.join(scenario, "poses.txt"),
+                       overrides={"camera_height_m": info["camera_height_m"], "threaded": False})
+    assert summary["metric"], "no floor found in the map"
+    assert abs(summary["scale_error"]) < 0.05
+    assert summary["ate_se3"] < 0.10                     # metres, no scale fitted
+    assert "scale=" in summary_line(summary) and "ate_se3=" in summary_line(summary)
+    # the files are the scaled ones
+    _, poses = read_tum(os.path.join(out, "trajectory_tum.txt"))
+    raw = run_slam(os.path.join(scenario, "images"), os.path.join(scenario, "calib.txt"), None,
+                   overrides={"threaded": False})
+    assert not raw["metric"] and raw["scale"] == 1.0
+    assert len(poses) == raw["frames_with_pose"]

@@ -168,6 +168,9 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
     if gt_poses is not None:
         ev = evaluate_against_kitti(traj, gt_poses, fps)
         summary["ate"] = ev["ate_rmse"] if ev else float("nan")
+        if metric and ev:
+            summary["ate_se3"] = ev["ate_se3_rmse"]
+            summary["scale_error"] = 1.0 / ev["scale"] - 1.0
     return summary
 
 
@@ -177,6 +180,9 @@ def summary_line(summary: Mapping[str, Any]) -> str:
                summary["survivors"], summary["scale"], summary["fps"]))
     if "ate" in summary:
         line += " ate=%.4f" % summary["ate"]
+    if "ate_se3" in summary:
+        line += " ate_se3=%.4f scale_error=%+.1f%%" % (summary["ate_se3"],
+                                                       100.0 * summary["scale_error"])
     return line
 
 

@@ -44,6 +44,8 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
                    help="KITTI poses.txt ground truth: print ATE, draw it in the plot")
     p.add_argument("--config", default=None, metavar="YAML",
                    help="overrides of config/slam.yaml")
+    p.add_argument("--camera-height", type=_positive_float, default=None, metavar="M",
+                   help="camera height above the floor in metres: makes the outputs metric")
     p.add_argument("--no-loop-closure", action="store_true", help="disable loop closing")
     p.add_argument("--sync", action="store_true",
                    help="local mapping in the tracking thread (deterministic, slower)")
@@ -58,6 +60,8 @@ def run_slam_command(args: argparse.Namespace) -> int:
         overrides["loop_closure"] = False
     if getattr(args, "sync", False):
         overrides["threaded"] = False
+    if getattr(args, "camera_height", None) is not None:
+        overrides["camera_height_m"] = args.camera_height
     summary = run_slam(args.source, args.calib, out_dir=args.out, max_frames=args.max_frames,
                        fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None)
     print(summary_line(summary), flush=True)

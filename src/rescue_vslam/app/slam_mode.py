@@ -20,6 +20,7 @@ from rescue_vslam.params.loader import load_params
 from rescue_vslam.slam.place_recognition import vocabulary_for
 from rescue_vslam.viz.trajectory_plot import plot_top_view
 from rescue_vslam.slam.system import SlamSystem
+from rescue_vslam.survivors.metric import MetricView, scaled_pose
 
 
 def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
@@ -52,9 +53,11 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     finally:
         system.close()
     t_end = time.perf_counter()
-    traj = system.trajectory()
-    kfs = system.keyframe_trajectory()
-    pts = system.map_points()
+    # metric outputs (docs/interfaces.md §6): the final map's ground plane and camera_height_m
+    scale, metric = MetricView(system, params.camera_height_m).final_scale()
+    traj = [(i, t, scaled_pose(T, scale)) for i, t, T in system.trajectory()]
+    kfs = [(i, t, scaled_pose(T, scale)) for i, t, T in system.keyframe_trajectory()]
+    pts = system.map_points() * scale
     status = system.status()
     loop_s = t_loop - t_start
     summary = {
@@ -70,12 +73,17 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
         "loop_pairs": list(status.loop_pairs),
         "stages": system.timers.as_dict(),
         "states": system.state_history(), "threaded": params.threaded,
+        "scale": scale, "metric": metric,
     }
     ev = None
     if gt_poses is not None:
         ev = evaluate_against_kitti(traj, gt_poses, fps)
         summary["ate"] = ev["ate_rmse"] if ev else float("nan")
         summary["evaluation"] = ev
+        if metric and ev:
+            # metres against metres: the ATE with no scale fitted, and the scale still missing
+            summary["ate_se3"] = ev["ate_se3_rmse"]
+            summary["scale_error"] = 1.0 / ev["scale"] - 1.0
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         est = np.array([T[:3, 3] for _, _, T in traj]).reshape(-1, 3)
@@ -132,6 +140,11 @@ def summary_line(summary: Mapping[str, Any]) -> str:
     line = ("frames=%d keyframes=%d points=%d loops=%d fps=%.1f pose=%.0f%%"
             % (summary["frames"], summary["keyframes"], summary["points"], summary["loops"],
                summary["fps"], 100.0 * summary["pose_ratio"]))
+    if summary.get("metric"):
+        line += " scale=%.4g" % summary["scale"]
     if "ate" in summary:
         line += " ate=%.4f" % summary["ate"]
+    if "ate_se3" in summary:
+        line += " ate_se3=%.4f scale_error=%+.1f%%" % (summary["ate_se3"],
+                                                       100.0 * summary["scale_error"])
     return line

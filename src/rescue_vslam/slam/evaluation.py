@@ -121,6 +121,8 @@ def evaluate_against_kitti(traj, gt_poses: np.ndarray, fps: float
     ref = np.array([p[1] for p in pairs])
     res = ate(est[:, :3, 3], ref[:, :3, 3], with_scale=True)
     r = rpe(est, ref, 1, res.scale)
-    return {"ate_rmse": res.rmse, "ate_mean": res.mean, "ate_max": res.max, "scale": res.scale,
+    se3 = ate(est[:, :3, 3], ref[:, :3, 3], with_scale=False)
+    return {"ate_rmse": res.rmse, "ate_se3_rmse": se3.rmse, "ate_mean": res.mean,
+            "ate_max": res.max, "scale": res.scale,
             "rpe_trans_rmse": r["trans_rmse"], "rpe_rot_rmse_deg": r["rot_rmse_deg"],
             "n": res.n}
