@@ -10,6 +10,9 @@
        doc="camera_info YAML of the video's camera (camera_calibration format)"/>
   <arg name="calibration" default="" doc="SLAM calibration (KITTI calib.txt or camera_info YAML); empty = from camera/camera_info"/>
   <arg name="rate" default="0" doc="frames per second; 0 = the file's own"/>
+  <!-- ./rescue demo plays the rescue scenario: video, camera_info, calibration, rate and
+       camera_height from .cache/scenario -->
+  <arg name="camera_height" default="" doc="camera height above the floor in metres (a metric SLAM map, DESIGN §6); empty = none"/>
   <arg name="max_frames" default="0" doc="stop after this many frames (0 = all)"/>
   <arg name="loop" default="false"/>
   <arg name="model" default="" doc="YOLO model (.pt, OpenVINO folder, .onnx, TensorRT .engine); empty = the project's default"/>
@@ -40,6 +43,8 @@
   <node if="$(arg slam)" pkg="rescue_vslam" type="slam_node" name="slam_node" output="screen"
         launch-prefix="nice -n $(arg nice)">
     <param name="calibration" value="$(arg calibration)"/>
+    <param if="$(eval arg('camera_height') != '')" name="camera_height_m"
+           value="$(arg camera_height)" type="double"/>
   </node>
 
   <node pkg="rescue_vslam" type="detector_node" name="detector_node" output="screen">
