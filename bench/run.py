@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """./rescue bench: every benchmark, each figure beside a baseline measured in the same run.
 
-Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros``
+Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros,survivors``
 runs a subset; ``--quick`` shrinks the workloads (for a smoke run).
 """
 
@@ -25,7 +25,7 @@ from rescue_vslam.detection.detector import make_detection
 from rescue_vslam.planning.astar import astar, cost_field, path_cost
 from rescue_vslam.planning.plan import plan_frame
 
-SECTIONS = ("planning", "detector", "video", "slam", "ros")
+SECTIONS = ("planning", "detector", "video", "slam", "ros", "survivors")
 
 
 def timed(fn, *args):
@@ -255,6 +255,11 @@ def print_table(results):
                  r["fps_detector_alone"], r["ratio_video_over_detector_alone"]))
 
 
+    if "survivors" in results and "seeds" in results["survivors"]:
+        from bench.survivors_bench import print_table as survivors_table
+        survivors_table(results["survivors"])
+
+
 def write_json_atomic(path, data):
     from rescue_vslam.io.outputs import atomic_write_bytes
     os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -289,7 +294,7 @@ def main(argv=None):
     if "video" in sections:
         print("video-mode benchmark ...", file=sys.stderr)
         results["video"] = bench_video(20 if quick else 200, os.path.join(args.out, "video"))
-    for name in ("slam", "ros"):
+    for name in ("slam", "ros", "survivors"):
         if name in sections:
             try:
                 module = importlib.import_module("bench.%s_bench" % name)
@@ -297,7 +302,10 @@ def main(argv=None):
                 results[name] = {"skipped": "bench/%s_bench.py not importable: %s" % (name, exc)}
                 continue
             print("%s benchmark ..." % name, file=sys.stderr)
-            module.run(results)
+            if name == "survivors":
+                module.run(results, quick=quick)
+            else:
+                module.run(results)
     write_json_atomic(os.path.join(args.out, "results.json"), results)
     print_table(results)
     print("\nwrote %s" % os.path.join(args.out, "results.json"))

@@ -13,7 +13,7 @@ distance to a walker taken at the survivor's last frame, within ``gate_m``; a pe
 more than one survivor within the gate (nearest-person rule) counts as found more than once.
 """
 
-from typing import Dict, List, NamedTuple, Sequence
+from typing import Dict, NamedTuple, Sequence
 
 import numpy as np
 
