@@ -835,3 +835,44 @@ def test_boxes_to_survivors_end_to_end():
         last_range = np.linalg.norm(apply(G, foot_g) - T_wc[:3, 3])   # 4 to 15 m at the end
         assert np.linalg.norm(s.position - apply(G, foot_g)) < 0.1 + 0.03 * last_range
         assert s.moving == (j == 3)
+
+
+class _FakeSlam(object):
+    """What MetricView reads from a SlamSystem: status().keyframes, keyframe_poses(),
+    map_points()."""
+
+    def __init__(self, poses, points):
+        self.poses = {k: T for k, T in enumerate(poses)}
+        self.points = points
+
+    def status(self):
+        from types import SimpleNamespace
+        return SimpleNamespace(keyframes=len(self.poses))
+
+    def keyframe_poses(self):
+        return dict(self.poses)
+
+    def map_points(self):
+        return self.points
+
+
+def test_metric_view_puts_the_floor_the_camera_height_below_any_camera():
+    from rescue_vslam.survivors.metric import MetricView
+    rng = np.random.default_rng(4)
+    h_map, h_m = 0.25, 0.6                                   # map units; the robot's camera
+    points, poses, G = walled_corridor(rng, h_map, 300, 900, 0.01 * h_map)
+    view = MetricView(_FakeSlam(poses, points), h_m, warn=lambda msg: None)
+    for _ in range(3):                                       # the keeper's first estimates
+        view._keyframes = -1
+        view.refresh()
+    assert view.metric and view.scale == pytest.approx(h_m / h_map, rel=0.02)
+    T = poses[3].copy()
+    T[:3, 3] *= view.scale
+    floor = view.plane_for(T)
+    assert floor.height(T[:3, 3]) == pytest.approx(h_m, abs=1e-9)
+    assert angle_deg(floor.normal, G[:3, :3] @ UP_G) < 2.0
+    # without a camera height the view stays in map units and gives the fitted plane
+    raw = MetricView(_FakeSlam(poses, points), None)
+    raw.refresh()
+    assert not raw.metric and raw.scale == 1.0
+    assert raw.plane_for(poses[3]) is raw.plane and raw.plane is not None

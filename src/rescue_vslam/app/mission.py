@@ -119,8 +119,9 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
                 ref = system.reference_keyframe()
                 T_wc = scaled_pose(pose, view.scale)
                 sightings, placed_of = [], []
+                floor = view.plane_for(T_wc)
                 for k, det in enumerate(detections):
-                    placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, view.plane,
+                    placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, floor,
                                           view.points, (width, height), dist=dist)
                     if placed is not None:
                         sightings.append(Sighting.from_placement(placed, det.confidence))

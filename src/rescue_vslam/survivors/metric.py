@@ -10,7 +10,8 @@ from typing import Callable, Optional, Tuple
 
 import numpy as np
 
-from rescue_vslam.survivors.ground import ScaleKeeper, fit_ground_plane, metric_scale
+from rescue_vslam.survivors.ground import (GroundPlane, ScaleKeeper, fit_ground_plane,
+                                           metric_scale)
 
 RECENT_KEYFRAMES = 12     # the part of the map the scale is kept on (drift is local)
 
@@ -55,12 +56,28 @@ class MetricView:
             correction = 1.0
         self.points = points * self.scale
         all_poses = [scaled_pose(T, self.scale) for T in poses.values()]
-        self.plane = fit_ground_plane(self.points, all_poses, rng=0) if len(all_poses) >= 2 else None
+        plane = fit_ground_plane(self.points, all_poses, rng=0) if len(all_poses) >= 2 else None
+        if plane is None and self.keeper is not None and self.keeper.last_plane is not None:
+            plane = self.keeper.last_plane.scaled(correction)   # the recent keyframes' floor
+        if plane is not None:
+            self.plane = plane
         # the map may have moved (BA, loop closure) and its scale changed: survivors follow
         if tracker is not None:
             tracker.relocate(lambda k: None if k not in poses else scaled_pose(poses[k], self.scale),
                              scale=correction)
         return correction
+
+    def plane_for(self, T_wc: np.ndarray):
+        """The floor under a camera (pose in the view's units), for placing people: once the
+        view is metric the floor lies ``camera_height_m`` below that camera (its height is
+        known: the camera is mounted on the robot), along the last fitted floor's normal, so
+        neither drift nor a missing plane moves it; before that the last fitted plane (None
+        if none was ever found)."""
+        if not self.metric:
+            return self.plane
+        T = np.asarray(T_wc, dtype=np.float64)
+        normal = self.plane.normal if self.plane is not None else -T[:3, 1]
+        return GroundPlane(normal, self.camera_height_m - float(normal @ T[:3, 3]))
 
     @property
     def metric(self) -> bool:
