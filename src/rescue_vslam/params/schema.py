@@ -120,6 +120,11 @@ class SlamParams(Section):
         5, "lost with this many keyframes or fewer and not relocalised: reset", lo=0,
         note="The young map is dropped and SLAM starts again from this frame (ORB-SLAM's "
              "reset); 0 = never.")
+    new_map_when_lost: bool = key(
+        False, "lost, not relocalised and not reset: a new map, chained to this one",
+        note="Lost frames are held on (turned by the rotation alone when that explains them, "
+             "else moved on at the last velocity) until a new two-view start; the new map "
+             "starts at that pose, at the scale of the same cruising speed.")
 
     kf_max_translation: float = key(
         0.08, "translation since last keyframe, in units of median scene depth", lo=0,

@@ -11,6 +11,7 @@ from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, match_knn_ratio
 from rescue_vslam.slam.geometry import (make_T, parallax_deg, project, rotation_angle_deg,
                                         triangulate)
+from rescue_vslam.slam.tracking import pure_rotation
 
 
 FEW_MODEL_INLIERS = "too few inliers of any two-view model"
@@ -191,6 +192,10 @@ class Initialiser:
         why not."""
         p = self.p
         K = self.camera.K
+        if pure_rotation(p1, p2, K, p.init_min_points) is not None:
+            # a turn on the spot: a rotation alone explains the matches, and whatever the
+            # triangulation makes of their noise is no map (seen: a start in mid-turn, 0.17 m)
+            return None, "pure rotation"
         H, _ = cv2.findHomography(p1, p2, cv2.RANSAC, 2.0, maxIters=500, confidence=0.99)
         F, _ = cv2.findFundamentalMat(p1, p2, cv2.FM_RANSAC, 1.0, 0.99, 500)
         if F is not None and F.shape != (3, 3):

@@ -31,7 +31,7 @@ from rescue_vslam.slam.map import KeyFrame, Map
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
                                 vocabulary_for)
 from rescue_vslam.slam.timing import StageTimers, limit_blas_threads
-from rescue_vslam.slam.tracking import Tracker, TrackingState
+from rescue_vslam.slam.tracking import Tracker, TrackingState, relative_motion
 
 MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
 
@@ -81,6 +81,11 @@ class SlamSystem:
         self.states = []  # type: List[str]
         self.relocalisations = []  # type: List[int]
         self.resets = []  # type: List[int]  # frames at which a young map was dropped
+        # maps given up when lost (``new_map_when_lost``), oldest first: each one's poses,
+        # keyframes and points in its own frame, and where the next map's first camera was
+        # in it (see :meth:`_archive_map`)
+        self.segments = []  # type: List[dict]
+        self.new_maps = []  # type: List[int]  # frames at which a new map took over
         self.n_frames = 0
         self._n_extracted = 0
         self._queue = queue.Queue()  # type: queue.Queue
@@ -114,6 +119,7 @@ class SlamSystem:
         # MAX_REFINED_FRAMES frames only, so a long run's memory stays bounded
         self._frame_matches = {}  # type: dict
         self.init_frame = None  # type: Optional[int]
+        self.last_tracked = None  # type: Optional[int]  # the last frame tracked on this map
         self._version = 0
 
     def _reset(self) -> None:
@@ -195,10 +201,18 @@ class SlamSystem:
                         self.relocalisations.append(frame.index)
                 self.state = TrackingState.TRACKING if ok else TrackingState.LOST
                 if ok:
+                    self.initialiser.reset()
                     self._record(frame)
                     self._maybe_keyframe(frame)
-                reset = not ok and 0 < len(self.map.good_keyframes()) <= \
-                    self.p.reset_when_lost_keyframes
+                if not ok:
+                    # a failed search leaves this map's point ids on the frame; the frame may
+                    # become a new map's first view (seen: an id past the new map's size)
+                    frame.point_ids[:] = -1
+                reset = not ok and not self.segments and \
+                    0 < len(self.map.good_keyframes()) <= self.p.reset_when_lost_keyframes
+            if not ok and not reset and self.p.new_map_when_lost:
+                self._dead_reckon(frame)
+                self._start_new_map(frame)
         if reset:
             self.resets.append(frame.index)
             self._reset()
@@ -219,6 +233,7 @@ class SlamSystem:
         frame.ref_kf = ref.id
         frame.T_rel = frame.T_cw @ inv_T(ref.T_cw)
         self.frames.append((frame.index, frame.timestamp, ref.id, frame.T_rel))
+        self.last_tracked = frame.index
         if self.p.final_frame_refinement:
             k = np.flatnonzero(frame.point_ids >= 0)
             self._frame_matches[frame.index] = (frame.point_ids[k].astype(np.int64),
@@ -245,10 +260,94 @@ class SlamSystem:
             cands.append(self.last_kf)
         return self.tracker.relocalise(frame, cands)
 
+    # ---- lost with a map worth keeping: poses held on, then a new map chained to it ----
+    def _dead_reckon(self, frame: Frame) -> None:
+        """A pose for a lost frame, in this map's frame, from the last frame with one: turned
+        by the rotation that alone explains their matches (a turn on the spot; the camera
+        centre stays), else moved by their essential matrix's motion with a cruising step of
+        this map for its length, else moved on at the last velocity. Kept relative to the last
+        reference keyframe, as tracked frames are; not a tracked pose (state stays LOST, no
+        matches for the re-fit at the end)."""
+        last = self.tracker.last_frame
+        ref = self.tracker.reference or self.last_kf
+        if last is None or last.T_cw is None or ref is None or frame.index - last.index != 1:
+            return
+        step = relative_motion(last, frame, self.camera, self.p.match_ratio,
+                               self.p.match_max_hamming, self.p.min_tracked_points)
+        if step is not None:
+            R, t_dir = step
+            T_step = np.eye(4)
+            T_step[:3, :3] = R
+            if t_dir is not None:
+                # the direction from the views, the length of a cruising step of this map
+                T_step[:3, 3] = t_dir * _cruise_step(self._local_trajectory()[-100:])
+            T = T_step @ last.T_cw
+        else:
+            v = self.tracker.velocity if self.tracker.velocity is not None else np.eye(4)
+            T = v @ last.T_cw
+        frame.T_cw = T
+        frame.ref_kf = ref.id
+        frame.T_rel = T @ inv_T(ref.T_cw)
+        self.frames.append((frame.index, frame.timestamp, ref.id, frame.T_rel))
+
+    def _start_new_map(self, frame: Frame) -> None:
+        """While lost, the initialiser looks for a new two-view start among the lost frames
+        (relocalisation in this map is still tried first on every frame). Once it finds one
+        from a reference that has a pose here, this map is closed (:meth:`_archive_map`) and
+        the new one takes over, its first camera placed at that pose (ORB-SLAM3's Atlas in
+        its simplest form: a new map rather than none; the maps are not merged)."""
+        init = self.initialiser
+        res = init.try_initialise(frame)
+        if res is None:
+            return
+        ref = init.reference
+        if ref is None or getattr(ref, "T_rel", None) is None or not hasattr(ref, "ref_kf") \
+                or ref.ref_kf not in self.map.keyframes:
+            init.reset()
+            return
+        self._archive_map(ref)
+        self._new_map()
+        self.initialiser = init
+        if self._bootstrap(frame, res):
+            self.new_maps.append(frame.index)
+        else:
+            # no map after all: the archived map is the last; the next start is chained to it
+            self.segments.pop()["resume"](self)
+
+    def _archive_map(self, anchor: Frame) -> None:
+        """Close this map: its last BA, a global BA and the re-fit of its frames (as at the end
+        of a run), then its trajectory, keyframes and points, each in its own frame, and the
+        pose of ``anchor`` (the next map's first camera) in it."""
+        if self._thread is not None:
+            self._queue.join()
+        self.mapper.finish_background_ba()
+        if self.p.final_global_ba and self.last_kf is not None:
+            self.global_ba()
+        if self.p.final_frame_refinement:
+            self.refine_frame_poses()
+        with self.map.lock:
+            T_wc_anchor = inv_T(anchor.T_rel @ self.map.resolved_pose(anchor.ref_kf))
+        state = (self.map, self.database, self.initialiser, self.tracker, self.policy,
+                 self.mapper, self.loop_closer, self.state, self.last_kf, self.frames,
+                 self._frame_matches, self.init_frame, self._version)
+
+        def resume(system: "SlamSystem") -> None:
+                (system.map, system.database, system.initialiser, system.tracker, system.policy,
+             system.mapper, system.loop_closer, system.state, system.last_kf, system.frames,
+             system._frame_matches, system.init_frame, system._version) = state
+
+        self.segments.append({
+            "trajectory": self._local_trajectory(), "keyframes": self._local_keyframes(),
+            "points": self.map.alive_positions().copy(), "loops": len(self.map.loops),
+            "anchor": T_wc_anchor, "last_tracked": self.last_tracked, "resume": resume})
+
     def _initialise(self, frame: Frame) -> bool:
         res = self.initialiser.try_initialise(frame)
         if res is None:
             return False
+        return self._bootstrap(frame, res)
+
+    def _bootstrap(self, frame: Frame, res) -> bool:
         ref = self.initialiser.reference
         mp = self.map
         target = self.p.metric_depth_prior if self.p.metric_depth_prior else 1.0
@@ -405,17 +504,77 @@ class SlamSystem:
         if self.background is not None:
             self.background.close()
 
-    def trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
-        """(frame index, timestamp, camera-to-world 4x4) of every frame with a pose, with the
-        final (optimised) keyframe poses."""
+    def _local_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
         with self.map.lock:
             return [(i, t, inv_T(T_rel @ self.map.resolved_pose(ref)))
                     for i, t, ref, T_rel in self.frames]
 
-    def keyframe_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+    def _local_keyframes(self) -> List[Tuple[int, float, np.ndarray]]:
         with self.map.lock:
             kfs = sorted(self.map.good_keyframes(), key=lambda k: k.frame_index)
             return [(k.frame_index, k.timestamp, inv_T(k.T_cw)) for k in kfs]
+
+    def _map_frames(self) -> List[Tuple[float, np.ndarray, np.ndarray]]:
+        """Each map's similarity into the first map's frame, oldest first: (scale, rotation,
+        translation) taking a point x of that map to scale · R x + t. A new map starts at the
+        pose its first camera had in the map before it; its scale, which a monocular map
+        cannot carry over a turn on the spot (no view in common), is taken from the camera's
+        speed: the map's typical step (the 90th percentile of its steps between consecutive
+        frames, i.e. cruising) made equal to the map before it's."""
+        if not self.segments:
+            return [(1.0, np.eye(3), np.zeros(3))]
+        trajs = [seg["trajectory"] for seg in self.segments] + [self._local_trajectory()]
+        speeds = [_cruise_step(tr) for tr in trajs]
+        out = [(1.0, np.eye(3), np.zeros(3))]
+        for k in range(1, len(trajs)):
+            s0, R0, t0 = out[-1]
+            A = self.segments[k - 1]["anchor"]
+            ratio = speeds[k - 1] / speeds[k] if speeds[k] > 0 and speeds[k - 1] > 0 else 1.0
+            out.append((s0 * ratio, R0 @ A[:3, :3], s0 * (R0 @ A[:3, 3]) + t0))
+        return out
+
+    def _chained(self, parts) -> List[Tuple[int, float, np.ndarray]]:
+        """``parts`` (one list of (index, timestamp, camera-to-world) per map, oldest first)
+        in the first map's frame. A frame posed by two maps takes the newer map's pose only
+        where the older one had no tracked pose for it (past its last tracked frame)."""
+        frames = self._map_frames()
+        by_index = {}  # type: dict
+        for k, part in enumerate(parts):
+            s, R, t = frames[k]
+            last_tracked = self.segments[k]["last_tracked"] if k < len(self.segments) \
+                else None
+            for i, ts, T in part:
+                G = np.eye(4)
+                G[:3, :3] = R @ T[:3, :3]
+                G[:3, 3] = s * (R @ T[:3, 3]) + t
+                if i in by_index and by_index[i][0] == "tracked":
+                    continue
+                tracked = last_tracked is None or i <= last_tracked
+                by_index[i] = ("tracked" if tracked else "held", ts, G)
+        return [(i, by_index[i][1], by_index[i][2]) for i in sorted(by_index)]
+
+    def trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+        """(frame index, timestamp, camera-to-world 4x4) of every frame with a pose, with the
+        final (optimised) keyframe poses; with several maps, all in the first map's frame."""
+        if not self.segments:
+            return self._local_trajectory()
+        return self._chained([seg["trajectory"] for seg in self.segments]
+                             + [self._local_trajectory()])
+
+    def keyframe_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+        if not self.segments:
+            return self._local_keyframes()
+        frames = self._map_frames()
+        out = []
+        for k, part in enumerate([seg["keyframes"] for seg in self.segments]
+                                 + [self._local_keyframes()]):
+            s, R, t = frames[k]
+            for i, ts, T in part:
+                G = np.eye(4)
+                G[:3, :3] = R @ T[:3, :3]
+                G[:3, 3] = s * (R @ T[:3, 3]) + t
+                out.append((i, ts, G))
+        return sorted(out, key=lambda r: r[0])
 
     def reference_keyframe(self) -> Optional[Tuple[int, np.ndarray]]:
         """The keyframe the last frame was tracked against: (its id, its camera-to-world pose
@@ -437,7 +596,12 @@ class SlamSystem:
 
     def map_points(self) -> np.ndarray:
         with self.map.lock:
-            return self.map.alive_positions()
+            current = self.map.alive_positions()
+        if not self.segments:
+            return current
+        parts = [seg["points"] for seg in self.segments] + [current]
+        return np.concatenate([s * (P @ R.T) + t
+                               for (s, R, t), P in zip(self._map_frames(), parts)], axis=0)
 
     def status(self) -> SlamStatus:
         """Where the run stands now (after the last frame processed)."""
@@ -458,3 +622,11 @@ class SlamSystem:
         """The state after each frame processed, in order ("INITIALISING", "TRACKING",
         "LOST")."""
         return list(self.states)
+
+
+def _cruise_step(trajectory: List[Tuple[int, float, np.ndarray]]) -> float:
+    """The 90th percentile of a trajectory's steps between consecutive frames (0 without
+    any): how far the camera goes per frame when it moves, in that map's units."""
+    steps = [float(np.linalg.norm(b[2][:3, 3] - a[2][:3, 3]))
+             for a, b in zip(trajectory, trajectory[1:]) if b[0] - a[0] == 1]
+    return float(np.percentile(steps, 90)) if steps else 0.0

@@ -356,3 +356,68 @@ class Tracker:
 
 def p_cov(params) -> int:
     return max(1, int(params.covisible_keyframes))
+
+
+def relative_motion(prev: Frame, frame: Frame, camera: PinholeCamera, ratio: float,
+                    max_hamming: int, min_inliers: int = 30
+                    ) -> Optional[Tuple[np.ndarray, Optional[np.ndarray]]]:
+    """The motion from ``prev``'s camera to ``frame``'s seen in their matches alone, for a
+    frame no map point poses: (R, None) when a rotation about the camera centre explains them
+    (:func:`pure_rotation`), else (R, unit translation) of their essential matrix (5-point
+    RANSAC, 1 px) when it has ``min_inliers``; None when neither. A monocular map cannot grow
+    while the camera turns on the spot (no parallax, no new points), so a turn that looks past
+    the map loses it whatever the search; this is what is left to measure."""
+    pairs = match_knn_ratio(prev.desc, frame.desc, ratio, max_hamming, mutual=True)
+    if len(pairs) < min_inliers:
+        return None
+    p1 = prev.uv[pairs[:, 0]].astype(np.float64)
+    p2 = frame.uv[pairs[:, 1]].astype(np.float64)
+    R = pure_rotation(p1, p2, camera.K, min_inliers)
+    if R is not None:
+        return R, None
+    E, mask = cv2.findEssentialMat(p1, p2, camera.K, cv2.RANSAC, 0.999, 1.0, 1000)
+    if E is None or E.shape != (3, 3) or mask is None or int(mask.sum()) < min_inliers:
+        return None
+    n, R, t, _ = cv2.recoverPose(E, p1, p2, camera.K, mask=mask.copy())
+    if n < min_inliers:
+        return None
+    return R, t.ravel() / (np.linalg.norm(t) + 1e-12)
+
+
+def pure_rotation(p1: np.ndarray, p2: np.ndarray, K: np.ndarray, min_inliers: int = 30,
+                  max_err_px: float = 3.0) -> Optional[np.ndarray]:
+    """The rotation R (second camera = R · first) when matched pixels ``p1`` -> ``p2`` are
+    explained by a rotation about the camera centre alone: the infinite homography K R K^-1
+    explains, within ``max_err_px``, at least ``min_inliers`` of them and as many as 0.8 of a
+    general homography's RANSAC inliers (8 degrees of freedom against 3: translation with
+    parallax, or a plane seen from a moving camera, fits the one but not the other); else
+    None."""
+    p1 = np.asarray(p1, dtype=np.float64)
+    p2 = np.asarray(p2, dtype=np.float64)
+    if len(p1) < max(4, min_inliers):
+        return None
+    H, mask = cv2.findHomography(p1, p2, cv2.RANSAC, max_err_px, maxIters=500, confidence=0.99)
+    if H is None or mask is None:
+        return None
+    inl = mask.ravel().astype(bool)
+    n_h = int(np.count_nonzero(inl))
+    if n_h < min_inliers:
+        return None
+    Ki = np.linalg.inv(K)
+    b1 = np.c_[p1, np.ones(len(p1))] @ Ki.T
+    b2 = np.c_[p2, np.ones(len(p2))] @ Ki.T
+    b1 /= np.linalg.norm(b1, axis=1, keepdims=True)
+    b2 /= np.linalg.norm(b2, axis=1, keepdims=True)
+    f, c = np.array([K[0, 0], K[1, 1]]), np.array([K[0, 2], K[1, 2]])
+    R = None
+    for _ in range(2):  # least-squares rotation (Kabsch) on the homography's inliers, again
+        u, _, vt = np.linalg.svd(b2[inl].T @ b1[inl])
+        d = np.sign(np.linalg.det(u @ vt))
+        R = u @ np.diag([1.0, 1.0, d]) @ vt
+        q = b1 @ R.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            err = np.linalg.norm(q[:, :2] / q[:, 2:3] * f + c - p2, axis=1)
+        inl = (q[:, 2] > 0) & (err < max_err_px)
+        if np.count_nonzero(inl) < max(min_inliers, 0.8 * n_h):
+            return None
+    return R
