@@ -5,7 +5,7 @@ project(rescue_vslam)
 # workspace); it is not part of the installed package.
 #catkin_lint: ignore uninstalled_script
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
+find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
 
 catkin_python_setup()
 
@@ -16,10 +16,12 @@ add_message_files(
   Recommendation.msg
   RecommendationArray.msg
   SlamStatus.msg
+  Survivor.msg
+  SurvivorArray.msg
 )
-generate_messages(DEPENDENCIES std_msgs)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
+catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
 
 catkin_install_python(
   PROGRAMS
