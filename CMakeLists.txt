@@ -31,6 +31,7 @@ catkin_install_python(
   scripts/detector_node
   scripts/planner_node
   scripts/recorder_node
+  scripts/survivor_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

@@ -99,3 +99,18 @@ recorder_node:
   queue_size: 100           # an integer >= 1
   # TCP buffer of the image subscriber
   buff_size: 67108864       # an integer >= 1
+
+survivor_node:
+  # Calibration (KITTI calib.txt or camera_info YAML); "" = K from camera/camera_info
+  calibration: ''           # a string
+  # Images SLAM skipped: their detections get a pose interpolated over gaps up to (s). Between
+  # the poses just before and just after the image, when those are at most this far apart; 0 =
+  # only the detections of images SLAM tracked (the pose of the same stamp).
+  pair_max_gap_s: 0.5       # a number >= 0
+  # A detection waits at most this long for its image's pose (s), then is dropped. The poses
+  # come with slam/path, every `cloud_every` frames SLAM processes.
+  pair_timeout_s: 5.0       # a number > 0
+  # Height of a survivor's cylinder in survivors/markers (map units: metres when metric)
+  marker_height: 1.7        # a number > 0
+  # Its radius (map units)
+  marker_radius: 0.25       # a number > 0

@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- The demo: a video file (default: the default video) or an image folder through
-     camera -> SLAM -> detector -> planner -> recorder; records to out/demo/ (the files of video
-     mode) and ends when the video does (the camera node is required).
+     camera -> SLAM -> detector -> survivors, planner -> recorder; records to out/demo/ (the
+     files of video mode, survivors.csv, trajectory_tum.txt) and ends when the video does (the
+     camera node is required).
      roslaunch rescue_vslam demo.launch [video:=FILE|FOLDER] [camera_info:=YAML] [rviz:=true] -->
 <launch>
   <arg name="video" default="$(find rescue_vslam)/.cache/data/vtest.avi"
@@ -18,6 +19,8 @@
   <arg name="resize_mask" default="false"/>
   <arg name="config" default="" doc="YAML overriding keys of config/rescue.yaml"/>
   <arg name="out_dir" default="$(find rescue_vslam)/out/demo" doc="where the recorder writes"/>
+  <arg name="camera_height" default="" doc="camera height above the floor in metres: SLAM's map, path and tf in metres (empty = map units)"/>
+  <arg name="survivors" default="true" doc="run survivor_node (people on the map)"/>
   <arg name="slam" default="true" doc="run slam_node"/>
   <arg name="record" default="true" doc="run recorder_node"/>
   <arg name="frame_id" default="camera_optical"/>
@@ -40,6 +43,7 @@
   <node if="$(arg slam)" pkg="rescue_vslam" type="slam_node" name="slam_node" output="screen"
         launch-prefix="nice -n $(arg nice)">
     <param name="calibration" value="$(arg calibration)"/>
+    <param if="$(eval arg('camera_height') != '')" name="camera_height_m" value="$(arg camera_height)" type="double"/>
   </node>
 
   <node pkg="rescue_vslam" type="detector_node" name="detector_node" output="screen">
@@ -52,6 +56,10 @@
     <param name="mask" value="$(arg mask)"/>
     <param name="resize_mask" value="$(arg resize_mask)"/>
     <param name="config" value="$(arg config)"/>
+  </node>
+
+  <node if="$(eval arg('survivors') and arg('slam'))" pkg="rescue_vslam" type="survivor_node" name="survivor_node" output="screen">
+    <param name="calibration" value="$(arg calibration)"/>
   </node>
 
   <node if="$(arg record)" pkg="rescue_vslam" type="recorder_node" name="recorder_node" output="screen"

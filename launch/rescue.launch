@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
-<!-- The robot: a V4L2 camera through camera -> SLAM -> detector -> planner (-> recorder), with a
-     static base_link -> camera transform, and rviz when asked.
+<!-- The robot: a V4L2 camera through camera -> SLAM -> detector -> survivors, planner
+     (-> recorder), with a static base_link -> camera transform, and rviz when asked.
      roslaunch rescue_vslam rescue.launch [device:=0] [camera_info:=my_camera.yaml]
          [model:=yolo11n.engine] [conf:=0.25] [mask:=obstacles.png] [rviz:=true]
      Push it into a namespace per robot with <group ns="robot1"> or ROS_NAMESPACE=robot1:
@@ -22,6 +22,8 @@
   <arg name="base_frame" default="base_link" doc="robot base frame; empty = no static transform, SLAM publishes map -> camera"/>
   <arg name="mount" default="[0.0, 0.0, 0.3, -1.5707963, 0.0, -1.5707963]"
        doc="base_frame -> frame_id: x y z (m) roll pitch yaw (rad); default: forward-looking camera 0.3 m up"/>
+  <arg name="camera_height" default="" doc="camera height above the floor in metres: SLAM's map, path and tf in metres (empty = map units)"/>
+  <arg name="survivors" default="true" doc="run survivor_node (people on the map)"/>
   <arg name="slam" default="true"/>
   <arg name="detector" default="true" doc="false: run detector_node on another machine on the same master"/>
   <arg name="record" default="true"/>
@@ -44,6 +46,7 @@
   <node if="$(arg slam)" pkg="rescue_vslam" type="slam_node" name="slam_node" output="screen"
         launch-prefix="nice -n $(arg nice)">
     <param name="calibration" value="$(arg calibration)"/>
+    <param if="$(eval arg('camera_height') != '')" name="camera_height_m" value="$(arg camera_height)" type="double"/>
     <param name="map_frame" value="$(arg map_frame)"/>
     <!-- map -> base_link (so that map -> base_link -> camera is the SLAM camera pose) -->
     <param name="published_frame" value="$(arg base_frame)"/>
@@ -59,6 +62,10 @@
     <param name="mask" value="$(arg mask)"/>
     <param name="resize_mask" value="$(arg resize_mask)"/>
     <param name="config" value="$(arg config)"/>
+  </node>
+
+  <node if="$(eval arg('survivors') and arg('slam'))" pkg="rescue_vslam" type="survivor_node" name="survivor_node" output="screen">
+    <param name="calibration" value="$(arg calibration)"/>
   </node>
 
   <node if="$(arg record)" pkg="rescue_vslam" type="recorder_node" name="recorder_node" output="screen"

@@ -312,6 +312,28 @@ class RecorderNodeParams(Section):
     buff_size: int = key(67108864, "TCP buffer of the image subscriber", lo=1)
 
 
+@dataclass(frozen=True)
+class SurvivorNodeParams(Section):
+    """survivor_node's private params (config/ros.yaml's survivor_node)."""
+
+    calibration: str = key(
+        "", "Calibration (KITTI calib.txt or camera_info YAML); \"\" = K from camera/camera_info")
+    pair_max_gap_s: float = key(
+        0.5, "Images SLAM skipped: their detections get a pose interpolated over gaps up to (s)",
+        lo=0,
+        note="Between the poses just before and just after the image, when those are at most "
+             "this far apart; 0 = only the detections of images SLAM tracked (the pose of the "
+             "same stamp).")
+    pair_timeout_s: float = key(
+        5.0, "A detection waits at most this long for its image's pose (s), then is dropped",
+        lo=0, lo_open=True,
+        note="The poses come with slam/path, every `cloud_every` frames SLAM processes.")
+    marker_height: float = key(
+        1.7, "Height of a survivor's cylinder in survivors/markers (map units: metres when "
+             "metric)", lo=0, lo_open=True)
+    marker_radius: float = key(0.25, "Its radius (map units)", lo=0, lo_open=True)
+
+
 KEYS = Config.keys()
 SLAM_KEYS = SlamParams.keys()
 NODE_SECTIONS: Dict[str, Type[Section]] = {
@@ -320,6 +342,7 @@ NODE_SECTIONS: Dict[str, Type[Section]] = {
     "detector_node": DetectorNodeParams,
     "planner_node": PlannerNodeParams,
     "recorder_node": RecorderNodeParams,
+    "survivor_node": SurvivorNodeParams,
 }
 
 # config/<name>: its header comment and its sections (None: the keys at the top level)
