@@ -59,6 +59,10 @@ slam_node:
   path_length: 0            # an integer >= 0
   # YAML file overriding keys of config/slam.yaml ("" = the library defaults)
   slam_config: ''           # a string
+  # mask_people: seconds an image waits for its detections (then: no person boxes). The detector
+  # works on the same images; SLAM takes the person boxes of the DetectionArray with the image's
+  # stamp when it is there (or comes within this wait), else it goes on without them.
+  detections_wait_s: 0.005  # a number in [0, 1]
 
 detector_node:
   # Subscriber's TCP buffer: large, so a whole image fits and stale ones drop

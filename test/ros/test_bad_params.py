@@ -28,6 +28,8 @@ CASES = [
     ("recorder_node", "bad_recorder_grid", "nav_rows", "0", ["nav_rows", ">= 1"]),
     ("slam_node", "bad_slam_cloud", "cloud_every", "0", ["cloud_every", ">= 1"]),
     ("slam_node", "bad_slam_orb", "orb_features", "5", ["orb_features"]),
+    ("slam_node", "bad_slam_wait", "detections_wait_s", "-0.1", ["detections_wait_s", "[0, 1]"]),
+    ("survivor_node", "bad_survivor_gap", "pair_max_gap_s", "-1.0", ["pair_max_gap_s", ">= 0"]),
 ]
 
 
@@ -104,6 +106,12 @@ class BadParamTest(unittest.TestCase):
 
     def test_slam_library_param(self):
         self.check(8)
+
+    def test_slam_detections_wait(self):
+        self.check(9)
+
+    def test_survivor_pair_gap(self):
+        self.check(10)
 
 
 if __name__ == "__main__":

@@ -259,6 +259,12 @@ class SlamNodeParams(Section):
     path_length: int = key(0, "Keep at most this many poses in slam/path (0 = all)", lo=0)
     slam_config: str = key(
         "", "YAML file overriding keys of config/slam.yaml (\"\" = the library defaults)")
+    detections_wait_s: float = key(
+        0.005, "mask_people: seconds an image waits for its detections (then: no person boxes)",
+        lo=0, hi=1,
+        note="The detector works on the same images; SLAM takes the person boxes of the "
+             "DetectionArray with the image's stamp when it is there (or comes within this "
+             "wait), else it goes on without them.")
 
 
 @dataclass(frozen=True)
