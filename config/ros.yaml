@@ -103,6 +103,10 @@ recorder_node:
   queue_size: 100           # an integer >= 1
   # TCP buffer of the image subscriber
   buff_size: 67108864       # an integer >= 1
+  # Rewrite survivors.csv and trajectory_tum.txt this often (s), and at the end. Both in
+  # out_dir. Each file is written whole and renamed into place, so a run killed at any moment
+  # keeps a copy at most this old. 0 = at the end only.
+  save_every_s: 5.0         # a number >= 0
 
 survivor_node:
   # Calibration (KITTI calib.txt or camera_info YAML); "" = K from camera/camera_info

@@ -316,6 +316,10 @@ class RecorderNodeParams(Section):
         100, "Frames waiting to be written (each is one image): beyond, the oldest is dropped",
         lo=1)
     buff_size: int = key(67108864, "TCP buffer of the image subscriber", lo=1)
+    save_every_s: float = key(
+        5.0, "Rewrite survivors.csv and trajectory_tum.txt this often (s), and at the end", lo=0,
+        note="Both in out_dir. Each file is written whole and renamed into place, so a run "
+             "killed at any moment keeps a copy at most this old. 0 = at the end only.")
 
 
 @dataclass(frozen=True)
