@@ -67,7 +67,7 @@ def marker_layout(survivors: Sequence, up: Optional[Sequence[float]] = None,
         out.append(MarkerSpec("cylinder", NS_BODY, int(s.id), tuple(float(v) for v in centre),
                               q, (2 * radius, 2 * radius, height), rgba))
         out.append(MarkerSpec("text", NS_LABEL, int(s.id), tuple(float(v) for v in top),
-                              (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.25 * height), LABEL_RGBA,
+                              (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.3 * height), LABEL_RGBA,
                               label(s)))
     return out
 
