@@ -10,7 +10,13 @@ from typing import Sequence, Tuple
 
 import numpy as np
 
-from rescue_vslam.slam.geometry import quaternion_to_rotation, rotation_to_quaternion
+
+def _quaternions():
+    # the SLAM library's conversions, imported when first needed: importing rescue_vslam.slam
+    # builds the whole SLAM package, which a node that only needs the axes should not pay for
+    # (or fail on)
+    from rescue_vslam.slam.geometry import quaternion_to_rotation, rotation_to_quaternion
+    return quaternion_to_rotation, rotation_to_quaternion
 
 # optical (x right, y down, z forward) -> ROS body axes (x forward, y left, z up)
 OPTICAL_TO_ROS = np.array([[0.0, 0.0, 1.0, 0.0],
@@ -42,6 +48,7 @@ def points_from_map(points: np.ndarray) -> np.ndarray:
 
 def pose_matrix(position: Sequence[float], quaternion: Sequence[float]) -> np.ndarray:
     """4x4 from a position (x, y, z) and a quaternion (x, y, z, w)."""
+    quaternion_to_rotation, _ = _quaternions()
     T = np.eye(4)
     T[:3, :3] = quaternion_to_rotation(np.asarray(quaternion, dtype=np.float64))
     T[:3, 3] = [float(v) for v in position]
@@ -51,6 +58,7 @@ def pose_matrix(position: Sequence[float], quaternion: Sequence[float]) -> np.nd
 def pose_parts(T: np.ndarray) -> Tuple[Tuple[float, float, float],
                                        Tuple[float, float, float, float]]:
     """(position (x, y, z), quaternion (x, y, z, w)) of a 4x4."""
+    _, rotation_to_quaternion = _quaternions()
     T = np.asarray(T, dtype=np.float64)
     q = rotation_to_quaternion(T[:3, :3])
     return (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), tuple(float(v) for v in q)
@@ -73,6 +81,7 @@ def slerp(qa: Sequence[float], qb: Sequence[float], w: float) -> np.ndarray:
 def interpolate_pose(Ta: np.ndarray, Tb: np.ndarray, w: float) -> np.ndarray:
     """The pose a share ``w`` (0..1) of the way from ``Ta`` to ``Tb``: position linear,
     rotation by slerp."""
+    quaternion_to_rotation, rotation_to_quaternion = _quaternions()
     Ta, Tb = np.asarray(Ta, dtype=np.float64), np.asarray(Tb, dtype=np.float64)
     q = slerp(rotation_to_quaternion(Ta[:3, :3]), rotation_to_quaternion(Tb[:3, :3]), w)
     T = np.eye(4)
