@@ -5,7 +5,7 @@ project(rescue_vslam)
 # workspace); it is not part of the installed package.
 #catkin_lint: ignore uninstalled_script
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
+find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
 
 catkin_python_setup()
 
@@ -16,10 +16,12 @@ add_message_files(
   Recommendation.msg
   RecommendationArray.msg
   SlamStatus.msg
+  Survivor.msg
+  SurvivorArray.msg
 )
-generate_messages(DEPENDENCIES std_msgs)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
+catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
 
 catkin_install_python(
   PROGRAMS
@@ -29,6 +31,7 @@ catkin_install_python(
   scripts/detector_node
   scripts/planner_node
   scripts/recorder_node
+  scripts/survivor_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -46,4 +49,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/pause.test)
   add_rostest(test/ros/bad_params.test)
   add_rostest(test/ros/demo_csv.test)
+  add_rostest(test/ros/survivors.test)
 endif()

@@ -59,6 +59,10 @@ slam_node:
   path_length: 0            # an integer >= 0
   # YAML file overriding keys of config/slam.yaml ("" = the library defaults)
   slam_config: ''           # a string
+  # mask_people: seconds an image waits for its detections (then: no person boxes). The detector
+  # works on the same images; SLAM takes the person boxes of the DetectionArray with the image's
+  # stamp when it is there (or comes within this wait), else it goes on without them.
+  detections_wait_s: 0.005  # a number in [0, 1]
 
 detector_node:
   # Subscriber's TCP buffer: large, so a whole image fits and stale ones drop
@@ -99,3 +103,22 @@ recorder_node:
   queue_size: 100           # an integer >= 1
   # TCP buffer of the image subscriber
   buff_size: 67108864       # an integer >= 1
+  # Rewrite survivors.csv and trajectory_tum.txt this often (s), and at the end. Both in
+  # out_dir. Each file is written whole and renamed into place, so a run killed at any moment
+  # keeps a copy at most this old. 0 = at the end only.
+  save_every_s: 5.0         # a number >= 0
+
+survivor_node:
+  # Calibration (KITTI calib.txt or camera_info YAML); "" = K from camera/camera_info
+  calibration: ''           # a string
+  # Images SLAM skipped: their detections get a pose interpolated over gaps up to (s). Between
+  # the poses just before and just after the image, when those are at most this far apart; 0 =
+  # only the detections of images SLAM tracked (the pose of the same stamp).
+  pair_max_gap_s: 0.5       # a number >= 0
+  # A detection waits at most this long for its image's pose (s), then is dropped. The poses
+  # come with slam/path, every `cloud_every` frames SLAM processes.
+  pair_timeout_s: 5.0       # a number > 0
+  # Height of a survivor's cylinder in survivors/markers (map units: metres when metric)
+  marker_height: 1.7        # a number > 0
+  # Its radius (map units)
+  marker_radius: 0.25       # a number > 0

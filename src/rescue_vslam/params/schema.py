@@ -264,6 +264,12 @@ class SlamNodeParams(Section):
     path_length: int = key(0, "Keep at most this many poses in slam/path (0 = all)", lo=0)
     slam_config: str = key(
         "", "YAML file overriding keys of config/slam.yaml (\"\" = the library defaults)")
+    detections_wait_s: float = key(
+        0.005, "mask_people: seconds an image waits for its detections (then: no person boxes)",
+        lo=0, hi=1,
+        note="The detector works on the same images; SLAM takes the person boxes of the "
+             "DetectionArray with the image's stamp when it is there (or comes within this "
+             "wait), else it goes on without them.")
 
 
 @dataclass(frozen=True)
@@ -315,6 +321,32 @@ class RecorderNodeParams(Section):
         100, "Frames waiting to be written (each is one image): beyond, the oldest is dropped",
         lo=1)
     buff_size: int = key(67108864, "TCP buffer of the image subscriber", lo=1)
+    save_every_s: float = key(
+        5.0, "Rewrite survivors.csv and trajectory_tum.txt this often (s), and at the end", lo=0,
+        note="Both in out_dir. Each file is written whole and renamed into place, so a run "
+             "killed at any moment keeps a copy at most this old. 0 = at the end only.")
+
+
+@dataclass(frozen=True)
+class SurvivorNodeParams(Section):
+    """survivor_node's private params (config/ros.yaml's survivor_node)."""
+
+    calibration: str = key(
+        "", "Calibration (KITTI calib.txt or camera_info YAML); \"\" = K from camera/camera_info")
+    pair_max_gap_s: float = key(
+        0.5, "Images SLAM skipped: their detections get a pose interpolated over gaps up to (s)",
+        lo=0,
+        note="Between the poses just before and just after the image, when those are at most "
+             "this far apart; 0 = only the detections of images SLAM tracked (the pose of the "
+             "same stamp).")
+    pair_timeout_s: float = key(
+        5.0, "A detection waits at most this long for its image's pose (s), then is dropped",
+        lo=0, lo_open=True,
+        note="The poses come with slam/path, every `cloud_every` frames SLAM processes.")
+    marker_height: float = key(
+        1.7, "Height of a survivor's cylinder in survivors/markers (map units: metres when "
+             "metric)", lo=0, lo_open=True)
+    marker_radius: float = key(0.25, "Its radius (map units)", lo=0, lo_open=True)
 
 
 KEYS = Config.keys()
@@ -325,6 +357,7 @@ NODE_SECTIONS: Dict[str, Type[Section]] = {
     "detector_node": DetectorNodeParams,
     "planner_node": PlannerNodeParams,
     "recorder_node": RecorderNodeParams,
+    "survivor_node": SurvivorNodeParams,
 }
 
 # config/<name>: its header comment and its sections (None: the keys at the top level)
