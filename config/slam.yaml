@@ -72,10 +72,10 @@ reloc_min_inliers: 30       # an integer >= 6
 # lost with this many keyframes or fewer and not relocalised: reset. The young map is dropped
 # and SLAM starts again from this frame (ORB-SLAM's reset); 0 = never.
 reset_when_lost_keyframes: 5 # an integer >= 0
-# lost, not relocalised and not reset: a new map, chained to this one. Lost frames are held
-# on (turned by the rotation alone when that explains them, else moved on at the last
-# velocity) until a new two-view start; the new map starts at that pose, at the scale of the
-# same cruising speed.
+# lost, not relocalised and not reset: a new map, chained to this one. Lost frames are held on
+# (turned by the rotation alone when that explains them, else moved on at the last velocity)
+# until a new two-view start; the new map starts at that pose, at the scale of the same cruising
+# speed.
 new_map_when_lost: false    # true or false
 
 # --- keyframes ---
