@@ -43,7 +43,7 @@ def one_seed(seed: int, frames: int, detector, work: str) -> Dict[str, Any]:
     from rescue_vslam.app.mission import run_mission
     from rescue_vslam.app.slam_mode import run_slam
     from rescue_vslam.scenario import generate, load
-    from rescue_vslam.scenario.evaluation import score_survivors
+    from rescue_vslam.scenario.evaluation import rigid_alignment, score_survivors
     folder = os.path.join(work, "s%d" % seed)
     generate(folder, seed=seed, frames=frames)
     sc = load(folder)
@@ -56,7 +56,11 @@ def one_seed(seed: int, frames: int, detector, work: str) -> Dict[str, Any]:
         s = run_mission(images, calib, os.path.join(work, "m%d_%s" % (seed, key)),
                         camera_height_m=h, detector=detector, gt=gt, progress=False,
                         slam_overrides={"mask_people": mask})
-        score = score_survivors(s["survivor_list"], sc.people)
+        try:
+            align = rigid_alignment(s["trajectory"], sc.poses)
+        except ValueError:
+            align = None
+        score = score_survivors(s["survivor_list"], sc.people, alignment=align)
         row[key] = {"fps": s["fps"], "pose_ratio": s["frames_with_pose"] / max(1, s["frames"]),
                     "metric": bool(s["metric"]), "ate_sim3": s.get("ate"),
                     "ate_se3": s.get("ate_se3"), "scale_error": s.get("scale_error"),

@@ -40,3 +40,24 @@ def test_duplicates_misses_and_strays_are_counted():
     # a survivor in map units (scale 10x off) matches nobody: the score fits no alignment
     far = score_survivors([surv(1, 0.1, 0.5)], people_rows())
     assert far.standing_found_once == 0 and far.unmatched == 1
+
+
+def test_survivors_are_brought_onto_the_truth_by_the_trajectory_alone():
+    # SLAM started 40 frames in: its frame is the truth's turned 90 degrees and shifted; the
+    # rigid fit of the camera path undoes that, and a scale error is left in (no scale fitted)
+    from rescue_vslam.scenario.evaluation import rigid_alignment
+    rng = np.random.default_rng(1)
+    true = np.tile(np.eye(4), (60, 1, 1))
+    true[:, :3, 3] = np.cumsum(rng.normal(0, 0.2, (60, 3)) * [1, 0, 1], axis=0)
+    c, s = 0.0, 1.0
+    A = np.array([[c, 0, s, 2.0], [0, 1, 0, 0.0], [-s, 0, c, -3.0], [0, 0, 0, 1]])  # truth -> slam
+    traj = [(i, i / 10.0, A @ true[i]) for i in range(40, 60)]
+    R, t = rigid_alignment(traj, true)
+    person = np.array([1.0, 0.6, 5.0])
+    in_slam = A[:3, :3] @ person + A[:3, 3]
+    assert np.allclose(R @ in_slam + t, person, atol=1e-9)
+    rows = [PersonRow(f, 0, 1.0, 0.6, 5.0, (0, 0, 1, 1), 1.0, 0) for f in range(10)]
+    found = score_survivors([Survivor(1, in_slam, 0, 9, 10, 0.9, False)], rows,
+                            alignment=(R, t))
+    assert found.standing_found_once == 1 and found.floor_error_max < 1e-9
+    assert score_survivors([Survivor(1, in_slam, 0, 9, 10, 0.9, False)], rows).unmatched == 1

@@ -1,9 +1,12 @@
 """Survivors against a scenario's ground truth (docs/interfaces.md §6 targets): who was found,
 how many times, how far off on the floor, and whether walkers are marked ``moving``.
 
-Frames: the survivors' positions are in the frame of ``trajectory_tum.txt`` (the first camera's
-axes, metres when metric), which is the scenario's world frame, so they are compared as they
-are: no alignment is fitted (a wrong scale shows as floor error). Floor error is the distance
+Frames: the survivors' positions are in the frame of ``trajectory_tum.txt`` (the axes of the
+camera SLAM started from, metres when metric). SLAM may start some frames into the scenario,
+so that frame is brought onto the scenario's world by the rigid motion (rotation and
+translation, no scale: a wrong scale still shows as floor error) that best fits the
+trajectory to the true camera path (:func:`rigid_alignment`); without it they are compared
+as they are. Floor error is the distance
 in the ground plane (x, z); the scenario's camera has no roll or pitch, so y is the vertical.
 
 A ground-truth person counts (is "seen") when at least ``min_frames`` frames show at least
@@ -13,7 +16,7 @@ distance to a walker taken at the survivor's last frame, within ``gate_m``; a pe
 more than one survivor within the gate (nearest-person rule) counts as found more than once.
 """
 
-from typing import Dict, NamedTuple, Sequence
+from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -42,11 +45,25 @@ def _track_of(people, person_id: int):
     return np.array([r.frame for r in rows]), np.array([[r.x, r.z] for r in rows])
 
 
+def rigid_alignment(trajectory, true_poses: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(R, t) taking the trajectory's frame onto the truth's: the rigid fit (no scale) of the
+    camera centres of ``trajectory`` [(frame index, time, T_wc)] to ``true_poses`` (n, 4, 4)."""
+    from rescue_vslam.slam.evaluation import ate
+    pairs = [(T[:3, 3], true_poses[i][:3, 3]) for i, _, T in trajectory if i < len(true_poses)]
+    if len(pairs) < 3:
+        raise ValueError("rigid_alignment needs at least 3 frames with a pose")
+    est, ref = (np.array(v) for v in zip(*pairs))
+    res = ate(est, ref, with_scale=False)
+    return res.R, res.t
+
+
 def score_survivors(survivors: Sequence, people: Sequence, gate_m: float = 1.0,
-                    min_visible: float = 0.5, min_frames: int = 5) -> SurvivorScore:
+                    min_visible: float = 0.5, min_frames: int = 5,
+                    alignment: Optional[Tuple[np.ndarray, np.ndarray]] = None) -> SurvivorScore:
     """``survivors``: objects with ``position`` (3,), ``last_frame`` and ``moving`` (the
     tracker's :class:`~rescue_vslam.survivors.tracker.Survivor` or rows read back from
-    survivors.csv); ``people``: the scenario's :class:`PersonRow` list (people.csv)."""
+    survivors.csv); ``people``: the scenario's :class:`PersonRow` list (people.csv);
+    ``alignment``: (R, t) from :func:`rigid_alignment`, applied to the positions first."""
     from scipy.optimize import linear_sum_assignment
     ids = sorted({r.person_id for r in people})
     seen = [i for i in ids
@@ -63,6 +80,8 @@ def score_survivors(survivors: Sequence, people: Sequence, gate_m: float = 1.0,
     D = np.full((len(S), len(seen)), np.inf)
     for a, s in enumerate(S):
         p = np.asarray(s.position, dtype=np.float64)
+        if alignment is not None:
+            p = alignment[0] @ p + alignment[1]
         for b, i in enumerate(seen):
             D[a, b] = float(np.hypot(*(p[[0, 2]] - where(i, int(s.last_frame)))))
     assigned = {}  # person index -> survivor index
@@ -107,4 +126,4 @@ def score_survivors(survivors: Sequence, people: Sequence, gate_m: float = 1.0,
                          float(np.max(errs)) if errs else float("nan"), errors)
 
 
-__all__ = ["SurvivorScore", "score_survivors"]
+__all__ = ["SurvivorScore", "score_survivors", "rigid_alignment"]
