@@ -876,3 +876,20 @@ def test_metric_view_puts_the_floor_the_camera_height_below_any_camera():
     raw.refresh()
     assert not raw.metric and raw.scale == 1.0
     assert raw.plane_for(poses[3]) is raw.plane and raw.plane is not None
+
+
+def test_a_walker_seen_in_two_glimpses_is_one_moving_survivor():
+    # a walker crosses the view for 4 frames, is out of it for 4 s, and is seen again 2.1 m
+    # further for 7 frames (the rescue scenario's walker, seed 7): one survivor, moving
+    tr = SurvivorTracker(fps=10.0)
+    rng = np.random.default_rng(2)
+    ids = []
+    for f in range(340, 344):
+        p = np.array([-1.05, 0.43, 11.49]) + np.array([-0.035, 0, 0.03]) * (f - 340)
+        ids += tr.update(f, [Sighting(p + rng.normal(0, 0.03, 3), 0.9, sigma=0.05)])
+    for f in range(387, 394):
+        p = np.array([-2.6, 0.43, 12.86]) + np.array([-0.035, 0, 0.03]) * (f - 387)
+        ids += tr.update(f, [Sighting(p + rng.normal(0, 0.03, 3), 0.9, sigma=0.05)])
+    survivors = tr.survivors()
+    assert len(survivors) == 1 and survivors[0].moving
+    assert set(i for i in ids if i is not None) == {survivors[0].id}

@@ -8,8 +8,11 @@ point's error grows with the distance from the camera).
 Association is by world distance with the Hungarian method (scipy's linear_sum_assignment):
 a sighting may join a track only within the gate ``gate_m + n_sigma x (sigma + the track's
 own uncertainty)``, widened by ``walk_speed`` x the time since the track was last seen, by at
-most ``max_extra_moving`` for a moving track and ``max_extra_still`` for a still one (a person
-who stood still is looked for where they stood; a walker, where it may have walked to). All
+most ``max_extra_moving`` for a moving track or one with fewer than ``window`` sightings (too
+short to tell), and ``max_extra_still`` for a still one (a person who stood still is looked
+for where they stood; a walker, where it may have walked to). The distance is to the track's
+robust position or its short-window one, and, for a track too short to tell, its last
+sighting. All
 tracks are matched at once, the cost being the distance, plus ``tentative_penalty`` for a
 track not yet confirmed (a new track does not take a sighting from a confirmed one that is
 about as close); what is left starts new tentative tracks. A track becomes a survivor, with
@@ -25,12 +28,15 @@ A track's position is robust: the weighted median (per axis, weights 1 / (gate_m
 sigma)^2) of its last ``window`` sightings for a still person, of its last ``short_window``
 for a moving one; its uncertainty, 1.25 / sqrt(sum of 1 / sigma^2) over that window.
 ``moving``: one of its robust positions (the weighted median of ``window`` consecutive
-sightings) lies more than ``moving_m`` from its first one, beyond ``n_sigma_moving`` times
-the two positions' combined uncertainty (so that noise, which grows with the range, does not
-make a standing person moving).
+sightings) lies more than ``moving_m`` from its first one, or the median of its last
+``short_window`` sightings from that of its first ones (a walker seen in glimpses), beyond
+``n_sigma_moving`` times the two positions' combined uncertainty (so that noise, which grows
+with the range, does not make a standing person moving).
 """
 
 from typing import Callable, Dict, List, NamedTuple, Optional, Sequence
+
+import math
 
 import numpy as np
 
@@ -170,7 +176,21 @@ class Track:
                 self.anchor, self.anchor_sigma = m, u
             else:
                 self.max_excess = max(self.max_excess, float(self._excess(m, u)))
+        self.max_excess = max(self.max_excess, self._ends_excess())
         self._estimate()
+
+    def _ends_excess(self) -> float:
+        """How far the median of the last ``short_window`` sightings lies from that of the
+        first ones, beyond their noise (-inf under two short windows): a person seen in
+        short glimpses (a walker crossing the view) is moving when the glimpses are apart."""
+        S = self.cfg.short_window
+        if len(self.world) < 2 * S:
+            return -np.inf
+        sig0, sig1 = np.array(self.sigmas[:S]), np.array(self.sigmas[-S:])
+        m0 = _wmedian3(np.array(self.world[:S]), self._weights(sig0))
+        m1 = _wmedian3(np.array(self.world[-S:]), self._weights(sig1))
+        u = math.hypot(float(self._uncertainty(sig0)), float(self._uncertainty(sig1)))
+        return float(np.linalg.norm(m1 - m0)) - self.cfg.n_sigma_moving * u
 
     def _estimate(self) -> None:
         W, S = self.cfg.window, self.cfg.short_window
@@ -199,6 +219,7 @@ class Track:
             self.anchor, self.anchor_sigma = med[0], float(u[0])
             if n > W:
                 self.max_excess = float(np.max(self._excess(med[1:], u[1:])))
+        self.max_excess = max(self.max_excess, self._ends_excess())
         self._estimate()
 
 
@@ -250,7 +271,9 @@ class SurvivorTracker:
     def gate(self, track: Track, sigma: float, time: float) -> float:
         """The association gate of a track for a sighting with error scale ``sigma``."""
         dt = max(0.0, time - track.last_time)
-        cap = self.max_extra_moving if track.moving else self.max_extra_still
+        # a track too short to tell still from walking may be walking
+        walking = track.moving or track.frames_seen < self.window
+        cap = self.max_extra_moving if walking else self.max_extra_still
         return (self.gate_m + self.n_sigma * (sigma + track.uncertainty)
                 + min(self.walk_speed * dt, cap))
 
@@ -265,6 +288,12 @@ class SurvivorTracker:
         B = np.array([t.position_short for t in tracks])
         dist = np.minimum(np.linalg.norm(A[:, None] - S[None], axis=2),
                           np.linalg.norm(B[:, None] - S[None], axis=2))
+        # a track too short to tell still from walking may be where it was seen last
+        short = np.array([t.frames_seen < self.window for t in tracks])
+        if short.any():
+            C = np.array([t.world[-1] for t in tracks])
+            dist = np.where(short[:, None],
+                            np.minimum(dist, np.linalg.norm(C[:, None] - S[None], axis=2)), dist)
         base = np.array([self.gate(t, 0.0, time) for t in tracks])
         gates = base[:, None] + self.n_sigma * sigmas[free][None, :]
         inside = dist <= gates
