@@ -61,16 +61,21 @@ class DemoScenarioTest(unittest.TestCase):
         self.assertIsNotNone(found, "no %r in:\n%s" % (pattern, self.output[-3000:]))
         return float(found.group(1))
 
-    def test_1_plays_the_scenario_at_its_fps_and_ends(self):
+    def test_1_plays_the_scenario_at_its_rate_and_ends(self):
         self.assertTrue(self.ended_by_itself, self.output[-3000:])
         self.assertEqual(self.returncode, 0, self.output[-3000:])
         images = os.path.join(SCENARIO, "images")
+        # the rate ./rescue demo gave camera_node: the scenario's fps or slower (half speed,
+        # so that SLAM on 2 cores sees every frame), never faster
+        rate = float(re.search(r"/camera_node/rate: ([\d.]+)", self.output.split("NODES")[0])
+                     .group(1))
+        self.assertTrue(0 < rate <= self.info["fps"], rate)
         start = self.log_time(re.escape("camera_node: %s at %.1f Hz (%d frames)"
-                                        % (images, self.info["fps"], FRAMES)))
+                                        % (images, rate, FRAMES)))
         end = self.log_time(re.escape("camera_node: end of %s after %d frames" % (images, FRAMES)))
-        # FRAMES periods at the scenario's fps (10: 4 s), not faster; slower only under load
-        self.assertGreaterEqual(end - start, 0.95 * FRAMES / self.info["fps"])
-        self.assertLess(end - start, 2.0 * FRAMES / self.info["fps"])
+        # FRAMES periods at that rate (5 Hz: 8 s), not faster; slower only under load
+        self.assertGreaterEqual(end - start, 0.95 * FRAMES / rate)
+        self.assertLess(end - start, 2.0 * FRAMES / rate)
         self.assertIn("REQUIRED process [camera_node", self.output)
 
     def test_2_slam_gets_the_calibration_and_the_camera_height(self):
