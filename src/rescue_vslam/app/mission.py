@@ -22,7 +22,7 @@ from typing import Any, Dict, Mapping, Optional
 import numpy as np
 
 from rescue_vslam.app.modes import AnnotationWriter, warn
-from rescue_vslam.app.slam_mode import prefetched
+from rescue_vslam.app.slam_mode import accuracy, accuracy_text, prefetched
 from rescue_vslam.detection.detector import Detector
 from rescue_vslam.io.media import open_frames, read_mask
 from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, ensure_dir
@@ -31,7 +31,7 @@ from rescue_vslam.params.loader import load_config, load_params
 from rescue_vslam.planning.occupancy import build_occupancy
 from rescue_vslam.planning.plan import plan_frame
 from rescue_vslam.slam.camera import load_calibration, scale_for_size
-from rescue_vslam.slam.evaluation import evaluate_against_kitti, read_kitti_poses
+from rescue_vslam.slam.evaluation import read_kitti_poses
 from rescue_vslam.slam.place_recognition import vocabulary_for
 from rescue_vslam.slam.system import SlamSystem
 from rescue_vslam.survivors.csvfile import write_survivors_csv
@@ -167,11 +167,7 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
                "fps": n / loop_s if loop_s > 0 else 0.0, "frames_with_pose": len(traj),
                "survivor_list": survivors, "trajectory": traj}
     if gt_poses is not None:
-        ev = evaluate_against_kitti(traj, gt_poses, fps)
-        summary["ate"] = ev["ate_rmse"] if ev else float("nan")
-        if metric and ev:
-            summary["ate_se3"] = ev["ate_se3_rmse"]
-            summary["scale_error"] = 1.0 / ev["scale"] - 1.0
+        summary.update(accuracy(traj, gt_poses, fps, metric))
     return summary
 
 
@@ -179,12 +175,7 @@ def summary_line(summary: Mapping[str, Any]) -> str:
     line = ("frames=%d keyframes=%d points=%d loops=%d survivors=%d scale=%.4g fps=%.1f"
             % (summary["frames"], summary["keyframes"], summary["points"], summary["loops"],
                summary["survivors"], summary["scale"], summary["fps"]))
-    if "ate" in summary:
-        line += " ate=%.4f" % summary["ate"]
-    if "ate_se3" in summary:
-        line += " ate_se3=%.4f scale_error=%+.1f%%" % (summary["ate_se3"],
-                                                       100.0 * summary["scale_error"])
-    return line
+    return line + accuracy_text(summary)
 
 
 def add_mission_parser(subparsers) -> None:

@@ -77,13 +77,8 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     }
     ev = None
     if gt_poses is not None:
-        ev = evaluate_against_kitti(traj, gt_poses, fps)
-        summary["ate"] = ev["ate_rmse"] if ev else float("nan")
-        summary["evaluation"] = ev
-        if metric and ev:
-            # metres against metres: the ATE with no scale fitted, and the scale still missing
-            summary["ate_se3"] = ev["ate_se3_rmse"]
-            summary["scale_error"] = 1.0 / ev["scale"] - 1.0
+        summary.update(accuracy(traj, gt_poses, fps, metric))
+        ev = summary["evaluation"]
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         est = np.array([T[:3, 3] for _, _, T in traj]).reshape(-1, 3)
@@ -142,9 +137,28 @@ def summary_line(summary: Mapping[str, Any]) -> str:
                summary["fps"], 100.0 * summary["pose_ratio"]))
     if summary.get("metric"):
         line += " scale=%.4g" % summary["scale"]
+    return line + accuracy_text(summary)
+
+
+def accuracy(traj, gt_poses: np.ndarray, fps: float, metric: bool) -> Dict[str, Any]:
+    """A run's summary keys against ground truth: ``ate`` (Sim(3)), ``evaluation`` and, when
+    the trajectory is metric, ``ate_se3`` (no scale fitted) and ``scale_error`` (the scale
+    still missing): metres against metres."""
+    ev = evaluate_against_kitti(traj, gt_poses, fps)
+    out = {"ate": ev["ate_rmse"] if ev else float("nan"),
+           "evaluation": ev}  # type: Dict[str, Any]
+    if metric and ev:
+        out["ate_se3"] = ev["ate_se3_rmse"]
+        out["scale_error"] = 1.0 / ev["scale"] - 1.0
+    return out
+
+
+def accuracy_text(summary: Mapping[str, Any]) -> str:
+    """The summary line's tail for the keys of :func:`accuracy` ("" without them)."""
+    text = ""
     if "ate" in summary:
-        line += " ate=%.4f" % summary["ate"]
+        text += " ate=%.4f" % summary["ate"]
     if "ate_se3" in summary:
-        line += " ate_se3=%.4f scale_error=%+.1f%%" % (summary["ate_se3"],
+        text += " ate_se3=%.4f scale_error=%+.1f%%" % (summary["ate_se3"],
                                                        100.0 * summary["scale_error"])
-    return line
+    return text
