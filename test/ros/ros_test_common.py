@@ -1,6 +1,8 @@
 """Helpers of the rostest test nodes in test/ros/ (imported from their own folder)."""
 
 import os
+import socket
+import subprocess
 import threading
 import time
 
@@ -83,3 +85,27 @@ def wait_subscribed(collectors, timeout):
             return True
         time.sleep(0.1)
     return False
+
+
+def free_port():
+    """A TCP port free now on 127.0.0.1 (a master of a test's own)."""
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    return port
+
+
+def run_to_end(command, timeout, env=None):
+    """Run ``command`` (stdout and stderr together) until it ends or ``timeout`` seconds, when
+    it is terminated: (output, ended by itself, return code)."""
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            universal_newlines=True)
+    try:
+        output, _ = proc.communicate(timeout=timeout)
+        ended = True
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        output, _ = proc.communicate()
+        ended = False
+    return output, ended, proc.returncode

@@ -9,8 +9,6 @@ import math
 import os
 import re
 import shutil
-import socket
-import subprocess
 import tempfile
 import unittest
 
@@ -26,35 +24,17 @@ HEADER = "frame,rank,sector,cx,cy,confidence,score,path_len_cells,pixel_dist,tar
 PNGS = {"sector_map.png", "navigation_map.png", "cost_heatmap.png", "cost_surface.png"}
 
 
-def free_port():
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    sock.close()
-    return port
-
-
 class DemoCsvTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.work = tempfile.mkdtemp(prefix="rescue_demo_test_")
         cls.out = os.path.join(cls.work, "out")
-        port = free_port()
+        port = common.free_port()
         env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
         cls.video = common.default_video()
-        proc = subprocess.Popen(["roslaunch", "-p", str(port), "rescue_vslam", "demo.launch",
-                                 "video:=" + cls.video, "max_frames:=%d" % FRAMES,
-                                 "out_dir:=" + cls.out],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                universal_newlines=True)
-        try:
-            cls.output, _ = proc.communicate(timeout=240)
-            cls.ended_by_itself = True
-        except subprocess.TimeoutExpired:
-            proc.terminate()
-            cls.output, _ = proc.communicate()
-            cls.ended_by_itself = False
-        cls.returncode = proc.returncode
+        cls.output, cls.ended_by_itself, cls.returncode = common.run_to_end(
+            ["roslaunch", "-p", str(port), "rescue_vslam", "demo.launch", "video:=" + cls.video,
+             "max_frames:=%d" % FRAMES, "out_dir:=" + cls.out], 240, env)
         capture = cv2.VideoCapture(cls.video)
         cls.width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         cls.height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))

@@ -8,8 +8,6 @@ import json
 import os
 import re
 import shutil
-import socket
-import subprocess
 import tempfile
 import unittest
 
@@ -23,14 +21,6 @@ FRAMES = 40
 SCENARIO = os.path.join(common.PACKAGE_ROOT, ".cache", "scenario")
 
 
-def free_port():
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    sock.close()
-    return port
-
-
 class DemoScenarioTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -38,19 +28,10 @@ class DemoScenarioTest(unittest.TestCase):
         cls.out = os.path.join(cls.work, "out")
         with open(os.path.join(SCENARIO, "scenario.json")) as handle:
             cls.info = json.load(handle)
-        env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % free_port())
-        proc = subprocess.Popen([os.path.join(common.PACKAGE_ROOT, "rescue"), "demo",
-                                 "max_frames:=%d" % FRAMES, "out_dir:=" + cls.out],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                universal_newlines=True)
-        try:
-            cls.output, _ = proc.communicate(timeout=200)
-            cls.ended_by_itself = True
-        except subprocess.TimeoutExpired:
-            proc.terminate()
-            cls.output, _ = proc.communicate()
-            cls.ended_by_itself = False
-        cls.returncode = proc.returncode
+        env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % common.free_port())
+        cls.output, cls.ended_by_itself, cls.returncode = common.run_to_end(
+            [os.path.join(common.PACKAGE_ROOT, "rescue"), "demo", "max_frames:=%d" % FRAMES,
+             "out_dir:=" + cls.out], 200, env)
 
     @classmethod
     def tearDownClass(cls):

@@ -67,17 +67,11 @@ class SurvivorsTest(unittest.TestCase):
         cls.markers = common.Collector("survivors/markers", MarkerArray, queue_size=50)
         cls.paths = common.Collector("slam/path", Path, queue_size=10, buff_size=2 ** 24)
         cls.infos = common.Collector("camera/camera_info", CameraInfo, queue_size=50)
-        proc = subprocess.Popen(
+        cls.output, _, _ = common.run_to_end(
             ["roslaunch", LAUNCH, "images:=" + clip,
              "camera_info:=" + os.path.join(cls.scenario.path, "camera_info.yaml"),
              "camera_height:=%.6f" % info["camera_height_m"], "out_dir:=" + cls.out,
-             "rate:=%g" % RATE],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
-        try:
-            cls.output, _ = proc.communicate(timeout=150)
-        except subprocess.TimeoutExpired:
-            proc.terminate()
-            cls.output, _ = proc.communicate()
+             "rate:=%g" % RATE], 150)
         time.sleep(0.5)
         # the clip's frame of each image stamp (camera_node sends an info per image)
         cls.frame_of = {m.header.stamp.to_nsec(): FIRST + k
