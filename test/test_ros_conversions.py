@@ -23,6 +23,7 @@ except ImportError as exc:  # no ROS here, or the workspace is not built / sourc
 from rescue_vslam.detection.detector import make_detection
 from rescue_vslam.io.outputs import csv_rows
 from rescue_vslam.planning import gridmaps
+from rescue_vslam.planning.occupancy import obstacle_pixels
 from rescue_vslam.planning.plan import plan_frame
 from rescue_vslam.viz.overlays import draw_navigation_overlay, draw_sector_overlay
 
@@ -219,7 +220,7 @@ def test_image_msg_bgr8_and_mono8(picture):
     mono = wire(images.image_msg(grey, header()))
     assert (mono.encoding, mono.step) == ("mono8", 53)
     assert np.array_equal(images.image_array(mono), grey)
-    assert np.array_equal(images.mono_array(mono), grey)
+    assert np.array_equal(images.mask_array(mono), grey)
     assert np.array_equal(images.bgr_array(mono), np.dstack([grey] * 3))
 
 
@@ -232,7 +233,9 @@ def test_image_rgb8_and_bgra8(picture):
     bgra = wire(images.image_msg(np.concatenate([picture, alpha], axis=2), header(), "bgra8"))
     assert (bgra.encoding, bgra.step) == ("bgra8", 53 * 4)
     assert np.array_equal(images.bgr_array(bgra), picture)
-    assert np.array_equal(images.mono_array(bgra), np.maximum(picture.max(axis=2), 77))
+    # as a mask, alpha 77 (< 128) is transparent: free whatever the colour
+    assert np.array_equal(images.mask_array(bgra)[:, :, 3], alpha[:, :, 0])
+    assert not obstacle_pixels(images.mask_array(bgra)).any()
 
 
 def test_image_padded_step(picture):
@@ -243,11 +246,68 @@ def test_image_padded_step(picture):
     assert np.array_equal(images.bgr_array(wire(padded(picture[:, :, ::-1].copy(), "rgb8"))),
                           picture)
     grey = picture[:, :, 2].copy()
-    assert np.array_equal(images.mono_array(wire(padded(grey, "mono8", extra=3))), grey)
+    assert np.array_equal(images.mask_array(wire(padded(grey, "mono8", extra=3))), grey)
     colour_mask = np.zeros_like(picture)
     colour_mask[5:9, 10:20, 2] = 255                 # any non-zero channel counts
-    assert np.array_equal(images.mono_array(wire(padded(colour_mask, "bgr8"))) != 0,
+    assert np.array_equal(obstacle_pixels(images.mask_array(wire(padded(colour_mask, "bgr8")))),
                           colour_mask.max(axis=2) != 0)
+
+
+def mask_msg(pixels, encoding, bigendian=False, extra=0):
+    """A mask Image of any depth (the bytes as the wire holds them), rows ``extra`` bytes
+    longer than the pixels."""
+    order = ">" if bigendian else "<"
+    data = np.ascontiguousarray(pixels.astype(pixels.dtype.newbyteorder(order)))
+    rows = data.view(np.uint8).reshape(pixels.shape[0], -1)
+    padded_rows = np.zeros((rows.shape[0], rows.shape[1] + extra), np.uint8)
+    padded_rows[:, :rows.shape[1]] = rows
+    return Image(header=header(), height=pixels.shape[0], width=pixels.shape[1],
+                 encoding=encoding, is_bigendian=int(bigendian), step=padded_rows.shape[1],
+                 data=padded_rows.tobytes())
+
+
+@pytest.mark.parametrize("encoding,dtype,channels", [
+    ("mono8", np.uint8, 1), ("8UC1", np.uint8, 1), ("mono16", np.uint16, 1),
+    ("16UC1", np.uint16, 1), ("8UC2", np.uint8, 2), ("16UC2", np.uint16, 2),
+    ("bgr8", np.uint8, 3), ("rgb8", np.uint8, 3), ("bgr16", np.uint16, 3),
+    ("rgb16", np.uint16, 3), ("bgra8", np.uint8, 4), ("rgba8", np.uint8, 4),
+    ("8UC4", np.uint8, 4), ("bgra16", np.uint16, 4), ("rgba16", np.uint16, 4),
+    ("32FC1", np.float32, 1)])
+@pytest.mark.parametrize("bigendian", [False, True])
+def test_mask_array_every_encoding(encoding, dtype, channels, bigendian):
+    rng = np.random.default_rng(channels)
+    shape = (9, 11) + ((channels,) if channels > 1 else ())
+    if dtype == np.float32:
+        pixels = (rng.random(shape) < 0.3).astype(np.float32) * 0.75
+    else:
+        top = np.iinfo(dtype).max
+        pixels = rng.choice(np.array([0, 1, top // 2, top // 2 + 1, top], dtype), size=shape)
+    msg = wire(mask_msg(pixels, encoding, bigendian, extra=5))
+    got = images.mask_array(msg)
+    assert got.dtype == np.dtype(dtype) and got.dtype.isnative
+    assert np.array_equal(got, pixels)
+    # the rule on the message equals the rule on the array (alpha last for 2 and 4 channels)
+    assert np.array_equal(obstacle_pixels(got), obstacle_pixels(pixels))
+
+
+def test_rgba8_mask_from_an_image_editor():
+    rgba = np.zeros((6, 8, 4), np.uint8)
+    rgba[:, :, 3] = 255                              # opaque black: free
+    rgba[1, :] = (255, 0, 0, 255)                    # opaque red: obstacle
+    rgba[4, :] = (255, 0, 0, 0)                      # transparent red: free
+    got = obstacle_pixels(images.mask_array(wire(mask_msg(rgba, "rgba8"))))
+    assert got[1].all() and got.sum() == 8
+
+
+def test_mask_array_refuses_what_it_cannot_read(picture):
+    msg = images.image_msg(picture, header())
+    msg.encoding = "yuv422"
+    with pytest.raises(ValueError, match="yuv422"):
+        images.mask_array(msg)
+    msg.encoding = "bgr8"
+    msg.data = msg.data[:-10]                        # shorter than height x step
+    with pytest.raises(ValueError, match="do not hold"):
+        images.mask_array(msg)
 
 
 def test_image_unsupported_encoding(picture):

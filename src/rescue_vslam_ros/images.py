@@ -1,4 +1,4 @@
-"""sensor_msgs/Image <-> numpy arrays (8-bit encodings)."""
+"""sensor_msgs/Image <-> numpy arrays (8-bit encodings; masks also 16-bit and float)."""
 
 from typing import Optional
 
@@ -48,8 +48,38 @@ def bgr_array(msg: Image) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
 
 
-def mono_array(msg: Image) -> np.ndarray:
-    """The message as one channel (any non-zero channel counts for a colour mask)."""
-    image = image_array(msg)
-    return image if image.ndim == 2 else image.max(axis=2)
+# Encodings a mask may come in: (bytes per channel kind, channels). 2 and 4 channels carry
+# alpha last (bgra/rgba; the generic 8UC2/16UC2 are read as grey + alpha, 8UC4/16UC4 as
+# colour + alpha), which is what rescue_vslam.planning.occupancy.obstacle_pixels expects.
+_MASK_ENCODINGS = {
+    "mono8": ("u1", 1), "8UC1": ("u1", 1), "mono16": ("u2", 1), "16UC1": ("u2", 1),
+    "8UC2": ("u1", 2), "16UC2": ("u2", 2),
+    "bgr8": ("u1", 3), "rgb8": ("u1", 3), "8UC3": ("u1", 3),
+    "bgr16": ("u2", 3), "rgb16": ("u2", 3), "16UC3": ("u2", 3),
+    "bgra8": ("u1", 4), "rgba8": ("u1", 4), "8UC4": ("u1", 4),
+    "bgra16": ("u2", 4), "rgba16": ("u2", 4), "16UC4": ("u2", 4),
+    "32FC1": ("f4", 1),
+}
+MASK_ENCODINGS = tuple(sorted(_MASK_ENCODINGS))
 
+
+def mask_array(msg: Image) -> np.ndarray:
+    """A mask message's pixels as an array for the mask rule: H x W (grey), H x W x 2 (grey +
+    alpha), x 3 (colour) or x 4 (colour + alpha); uint8, uint16 (either byte order on the
+    wire) or float32. A copy, in native byte order. ValueError for other encodings or a
+    message whose data does not fit its size."""
+    kind = _MASK_ENCODINGS.get(msg.encoding)
+    if kind is None:
+        raise ValueError("unsupported mask encoding %r (one of %s)"
+                         % (msg.encoding, ", ".join(MASK_ENCODINGS)))
+    code, channels = kind
+    dtype = np.dtype(code).newbyteorder(">" if msg.is_bigendian else "<")
+    row_bytes = msg.width * channels * dtype.itemsize
+    if msg.step < row_bytes or len(msg.data) < msg.step * msg.height:
+        raise ValueError("mask %dx%d %s: step %d / %d bytes do not hold its pixels"
+                         % (msg.width, msg.height, msg.encoding, msg.step, len(msg.data)))
+    raw = np.frombuffer(msg.data, dtype=np.uint8)[:msg.step * msg.height]
+    rows = raw.reshape(msg.height, msg.step)[:, :row_bytes]
+    pixels = np.ascontiguousarray(rows).view(dtype).astype(dtype.newbyteorder("="))
+    return pixels.reshape(msg.height, msg.width, channels) if channels > 1 \
+        else pixels.reshape(msg.height, msg.width)

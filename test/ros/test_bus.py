@@ -2,7 +2,9 @@
 """rostest node (bus.test): feeds Ultralytics' bus.jpg (four people) as camera/image_raw to
 detector_node and planner_node, and checks what comes back: the DetectionArray (persons,
 sectors, centroids, header), the ranked recommendations, the A* path, the grids, the markers,
-and that a new mask on planner/mask makes the planner re-plan."""
+that a new mask on planner/mask makes the planner re-plan, that an RGBA mask follows the mask
+rule (alpha is transparency), and that a mask of another size is planned all blocked (the
+planner fails closed; resize_mask is false here)."""
 
 import math
 import os
@@ -229,6 +231,51 @@ class BusTest(unittest.TestCase):
         top, bottom = int(21 * self.height / 30.0) + 1, int(24 * self.height / 30.0) - 1
         mask[top:bottom, :int(27 * self.width / 30.0) - 1] = 255
         return mask
+
+    def replan_with(self, mask_msg):
+        """Publish a mask (images stopped since test_4) and return the occupancy grid (30x30)
+        of the re-plan of the last detections, and the recommendations of that re-plan."""
+        last_stamp = self.detections.last().header.stamp
+        n_occ, n_rec = self.occupancy.count(), self.recommendations.count()
+        self.mask_pub.publish(mask_msg)
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            occs = [m for m in self.occupancy.all()[n_occ:] if m.header.stamp == last_stamp]
+            recs = [m for m in self.recommendations.all()[n_rec:]
+                    if m.header.stamp == last_stamp]
+            if occs and recs:
+                return np.array(occs[-1].data).reshape(30, 30), recs[-1]
+            time.sleep(0.1)
+        self.fail("the planner did not re-plan after the mask %s" % mask_msg.encoding)
+
+    def test_6_rgba_mask_alpha_is_transparency(self):
+        type(self).running = False                       # (when run alone)
+        self.thread.join(2)
+        rgba = np.zeros((self.height, self.width, 4), np.uint8)
+        rgba[:, :, 3] = 255                              # opaque black: free
+        rgba[self.wall_mask() != 0] = (255, 0, 0, 255)  # opaque red: the wall
+        rgba[: self.height // 3, :, :3] = (255, 0, 0)    # red, but erased (alpha 0): free
+        rgba[: self.height // 3, :, 3] = 0
+        msg = common.image_msg(rgba, rospy.Time.now(), FRAME_ID, "rgba8")
+        grid, rec = self.replan_with(msg)
+        self.assertEqual(int((grid == 100).sum()), 3 * 27, "RGBA mask not read as the wall")
+        self.assertTrue((grid[21:24, :27] == 100).all())
+        self.assertTrue(all(r.reachable for r in rec.recommendations))  # through the gap
+
+    def test_7_mask_of_another_size_is_all_blocked(self):
+        type(self).running = False
+        self.thread.join(2)
+        small = np.zeros((self.height // 2, self.width // 2), np.uint8)   # all free, but
+        msg = common.image_msg(small, rospy.Time.now(), FRAME_ID, "mono8")  # the wrong size
+        grid, rec = self.replan_with(msg)
+        self.assertTrue((grid == 100).all(), "a mask of another size was not planned blocked")
+        self.assertTrue(rec.recommendations)
+        self.assertFalse(any(r.reachable for r in rec.recommendations))
+        # a mask of the right size again: planned by it
+        grid, rec = self.replan_with(common.image_msg(
+            np.zeros((self.height, self.width), np.uint8), rospy.Time.now(), FRAME_ID, "mono8"))
+        self.assertFalse(grid.any())
+        self.assertTrue(all(r.reachable for r in rec.recommendations))
 
     def test_5_mask_file_param(self):
         """A second planner (namespace /masked) with ~mask = a PNG file gets the detections

@@ -84,16 +84,19 @@ def read_image(path: str) -> np.ndarray:
 
 
 def read_mask(path: str, width: int, height: int, resize: bool = False) -> np.ndarray:
-    """An obstacle mask (non-zero = obstacle) for a frame of width x height, as uint8 2-D."""
+    """An obstacle mask for a frame of width x height, as uint8 2-D (1 = obstacle), by the mask
+    rule of rescue_vslam.planning.occupancy: a non-zero colour that is opaque (alpha is
+    transparency; grey, grey+alpha, colour and colour+alpha files, 8 or 16 bits)."""
+    from rescue_vslam.planning.occupancy import fit_mask
     mask = decode_image(path, "mask")
-    if mask.ndim == 3:
-        mask = mask.max(axis=2)
-    if mask.shape[:2] != (height, width):
-        if not resize:
-            raise InputError("mask %s is %dx%d but the frame is %dx%d (use --resize-mask to scale it)"
-                             % (path, mask.shape[1], mask.shape[0], width, height))
-        mask = cv2.resize(mask, (width, height), interpolation=cv2.INTER_NEAREST)
-    return (mask != 0).astype(np.uint8)
+    try:
+        obstacles, problem = fit_mask(mask, width, height, resize)
+    except ValueError as exc:
+        raise InputError("mask %s: %s" % (path, exc))
+    if problem is not None:
+        raise InputError("mask %s is %dx%d but the frame is %dx%d (use --resize-mask to scale it)"
+                         % (path, mask.shape[1], mask.shape[0], width, height))
+    return obstacles.astype(np.uint8)
 
 
 def list_image_folder(path: str) -> List[str]:
