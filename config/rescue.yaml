@@ -12,14 +12,21 @@ model_path: null            # null or a path
 min_conf: 0.25              # a number in [0, 1]
 # COCO class ids kept; [0] = person
 classes: [0]                # a non-empty list of integers >= 0
-# Sector grid rows over the frame (A.. top to bottom)
-grid_rows: 3                # an integer >= 1
+# SHA-256 the model must have (64 hex digits); null = not checked. Checked before anything loads
+# the model (a .pt is a pickle and runs code; an export's metadata.yaml is evaluated): a model
+# whose hash differs is refused. For a file it is `sha256sum FILE`; for an export folder,
+# `./rescue env python -m rescue_vslam.detection.model_hash FOLDER` prints it.
+model_sha256: null          # null or a string of 64 hex digits
+# Sector grid rows over the frame (A.. top to bottom). At most 100: one label is drawn per
+# sector.
+grid_rows: 3                # an integer in [1, 100]
 # Sector grid columns over the frame (1.. left to right)
-grid_cols: 3                # an integer >= 1
-# Navigation / occupancy grid rows over the frame
-nav_rows: 30                # an integer >= 1
+grid_cols: 3                # an integer in [1, 100]
+# Navigation / occupancy grid rows over the frame. At most 500: the cost field and every
+# person's A* visit all rows x cols cells per frame (about 2 s at 500 x 500).
+nav_rows: 30                # an integer in [1, 500]
 # Navigation / occupancy grid columns over the frame
-nav_cols: 30                # an integer >= 1
+nav_cols: 30                # an integer in [1, 500]
 # Recommendation weight of the confidence. S = w_conf*C + w_path*(1-P) + w_dist*(1-D).
 w_conf: 0.6                 # a number >= 0
 # Recommendation weight of the A* path length

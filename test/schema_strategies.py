@@ -3,6 +3,7 @@ values inside its declared type and range, and values outside them."""
 
 import math
 import os
+import re
 
 from hypothesis import HealthCheck, settings, strategies as st
 
@@ -32,6 +33,8 @@ def inside_item(spec):
     if spec.item is bool:
         return st.booleans()
     if spec.item is str:
+        if spec.pattern:
+            return st.from_regex(spec.pattern, fullmatch=True)
         return st.text(min_size=1 if spec.nonempty else 0, max_size=20)
     lo, hi = _int_bounds(spec)
     ints = st.integers(min_value=lo, max_value=hi)
@@ -84,6 +87,9 @@ def outside_item(spec, ros=False):
             options.append(st.integers())
         if spec.nonempty:
             options.append(st.just(""))
+        if spec.pattern:   # strings that do not match it (nor "": null for optional keys)
+            options.append(st.text(min_size=1, max_size=70).filter(
+                lambda v: re.fullmatch(spec.pattern, v) is None))
     else:
         options += [st.booleans(), st.text(max_size=5), st.just(float("nan")),
                     st.just(float("inf")), st.just(-float("inf"))]

@@ -25,7 +25,7 @@ def test_defaults_are_the_papers():
     assert (c.min_conf, c.classes, c.grid_rows, c.grid_cols, c.nav_rows, c.nav_cols) == (
         0.25, [0], 3, 3, 30, 30)
     assert (c.w_conf, c.w_path, c.w_dist, c.start_px, c.model_path) == (0.6, 0.3, 0.1, None, None)
-    assert list(KEYS) == ["model_path", "min_conf", "classes", "grid_rows", "grid_cols",
+    assert list(KEYS) == ["model_path", "min_conf", "classes", "model_sha256", "grid_rows", "grid_cols",
                           "nav_rows", "nav_cols", "w_conf", "w_path", "w_dist", "start_px"]
 
 
@@ -40,6 +40,8 @@ def test_override_file_changes_only_its_keys(tmp_path):
     ("w_path", -0.01), ("w_dist", "x"), ("grid_rows", 0), ("grid_cols", 2.5), ("nav_rows", -3),
     ("nav_cols", True), ("classes", []), ("classes", [-1]), ("start_px", [1]),
     ("start_px", "bottom"), ("model_path", 3),
+    ("nav_rows", 30000), ("nav_cols", 501), ("grid_rows", 101), ("grid_cols", 10 ** 6),
+    ("model_sha256", "abc"),
 ])
 def test_bad_value_names_its_key(tmp_path, key, value):
     with pytest.raises(InputError) as err:

@@ -25,11 +25,14 @@ CASES = [
      ["source", "/nonexistent/video.avi"]),
     ("planner_node", "bad_planner_weight", "w_path", "-1.0", ["w_path", ">= 0"]),
     ("planner_node", "bad_planner_typo", "maks", "x.png", ["maks", "unknown"]),
-    ("recorder_node", "bad_recorder_grid", "nav_rows", "0", ["nav_rows", ">= 1"]),
+    ("recorder_node", "bad_recorder_grid", "nav_rows", "0", ["nav_rows", "[1, 500]"]),
     ("slam_node", "bad_slam_cloud", "cloud_every", "0", ["cloud_every", ">= 1"]),
     ("slam_node", "bad_slam_orb", "orb_features", "5", ["orb_features"]),
     ("slam_node", "bad_slam_wait", "detections_wait_s", "-0.1", ["detections_wait_s", "[0, 1]"]),
     ("survivor_node", "bad_survivor_gap", "pair_max_gap_s", "-1.0", ["pair_max_gap_s", ">= 0"]),
+    ("planner_node", "bad_planner_nav", "nav_cols", "30000", ["nav_cols", "[1, 500]"]),
+    ("detector_node", "bad_detector_hash", "model_sha256", "a" * 64,
+     ["model_sha256", "a" * 64, "refused before loading"]),
 ]
 
 
@@ -112,6 +115,12 @@ class BadParamTest(unittest.TestCase):
 
     def test_survivor_pair_gap(self):
         self.check(10)
+
+    def test_planner_grid_too_large(self):
+        self.check(11)
+
+    def test_detector_model_hash(self):
+        self.check(12)
 
 
 if __name__ == "__main__":

@@ -93,7 +93,8 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
     occupancy = build_occupancy(mask, cfg.nav_rows, cfg.nav_cols)
     gt_poses = read_kitti_poses(gt) if gt else None
     ensure_dir(out_dir)
-    detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes)
+    detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes,
+                                     model_sha256=cfg.model_sha256)
     system = SlamSystem(camera, params, vocabulary_for(params), seed)
     tracker = SurvivorTracker(fps=fps)
     view = MetricView(system, params.camera_height_m, seed, warn=warn)

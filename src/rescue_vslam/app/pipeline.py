@@ -21,7 +21,8 @@ class Pipeline:
     def __init__(self, config: Config, detector: Optional[Detector] = None,
                  mask: Optional[np.ndarray] = None):
         self.config = config
-        self.detector = detector or Detector(config.model_path, config.min_conf, config.classes)
+        self.detector = detector or Detector(config.model_path, config.min_conf, config.classes,
+                                              model_sha256=config.model_sha256)
         self.occupancy = build_occupancy(mask, config.nav_rows, config.nav_cols)
 
     def process(self, frame_bgr: np.ndarray, with_cost_field: bool = False) -> FramePlan:

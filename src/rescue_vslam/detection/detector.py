@@ -2,7 +2,8 @@
 
 Any format Ultralytics loads works (``.pt``, an OpenVINO export folder, ``.onnx``, a TensorRT
 ``.engine``). A model path that does not exist is an input error *before* Ultralytics is asked,
-so nothing ever tries to download weights.
+so nothing ever tries to download weights. With ``model_sha256`` the model's hash is checked
+before Ultralytics is asked too (:mod:`rescue_vslam.detection.model_hash`): a model is code.
 """
 
 import os
@@ -86,11 +87,16 @@ def check_model_path(path: str) -> str:
 
 
 class Detector:
-    """YOLO detector keeping ``classes`` (COCO ids; person = 0) at ``min_conf`` or above."""
+    """YOLO detector keeping ``classes`` (COCO ids; person = 0) at ``min_conf`` or above.
+    With ``model_sha256``, a model whose SHA-256 differs is an InputError before it loads."""
 
     def __init__(self, model_path: Optional[str] = None, min_conf: float = 0.25,
-                 classes: Optional[Sequence[int]] = (0,), imgsz: Optional[int] = None):
+                 classes: Optional[Sequence[int]] = (0,), imgsz: Optional[int] = None,
+                 model_sha256: Optional[str] = None):
         self.model_path = check_model_path(model_path or default_model_path())
+        # (imported here: `python -m rescue_vslam.detection.model_hash` then runs cleanly)
+        from rescue_vslam.detection.model_hash import check_model_sha256
+        check_model_sha256(self.model_path, model_sha256)
         self.min_conf = float(min_conf)
         self.classes = None if classes is None else [int(c) for c in classes]
         self.imgsz = imgsz

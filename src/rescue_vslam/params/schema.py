@@ -18,6 +18,16 @@ from typing import Dict, List, Optional, Tuple, Type
 from rescue_vslam.params.spec import Section, key, render_yaml
 from rescue_vslam.paths import package_file
 
+# Upper bounds of the grid sizes, so that a typo (30000) is a one-line error, not a frame that
+# takes minutes: the Dijkstra cost field and each person's A* run in Python over nav_rows x
+# nav_cols cells, about 1.4 s and 0.6 s per frame at 500 x 500 on the 2-core machine (2026-12-16;
+# the time grows with the cell count), and one label is drawn per sector.
+MAX_NAV_CELLS = 500
+MAX_SECTORS = 100
+_NAV_LIMIT = ("At most %d: the cost field and every person's A* visit all rows x cols cells "
+              "per frame (about 2 s at 500 x 500)." % MAX_NAV_CELLS)
+_SECTOR_LIMIT = "At most %d: one label is drawn per sector." % MAX_SECTORS
+
 _WRITTEN_FROM = """\
 Written from the declarations in src/rescue_vslam/params/schema.py (type, range, default and
 meaning of every key): change a key there, then `./rescue env python -m
@@ -35,10 +45,21 @@ class Config(Section):
              "by setup).")
     min_conf: float = key(0.25, "Detections below this confidence are dropped", lo=0, hi=1)
     classes: List[int] = key([0], "COCO class ids kept; [0] = person", lo=0, min_length=1)
-    grid_rows: int = key(3, "Sector grid rows over the frame (A.. top to bottom)", lo=1)
-    grid_cols: int = key(3, "Sector grid columns over the frame (1.. left to right)", lo=1)
-    nav_rows: int = key(30, "Navigation / occupancy grid rows over the frame", lo=1)
-    nav_cols: int = key(30, "Navigation / occupancy grid columns over the frame", lo=1)
+    model_sha256: Optional[str] = key(
+        None, "SHA-256 the model must have (64 hex digits); null = not checked",
+        pattern="[0-9a-fA-F]{64}", pattern_doc="64 hex digits",
+        note="Checked before anything loads the model (a .pt is a pickle and runs code; an "
+             "export's metadata.yaml is evaluated): a model whose hash differs is refused. For "
+             "a file it is `sha256sum FILE`; for an export folder, `./rescue env python -m "
+             "rescue_vslam.detection.model_hash FOLDER` prints it.")
+    grid_rows: int = key(3, "Sector grid rows over the frame (A.. top to bottom)", lo=1,
+                         hi=MAX_SECTORS, note=_SECTOR_LIMIT)
+    grid_cols: int = key(3, "Sector grid columns over the frame (1.. left to right)", lo=1,
+                         hi=MAX_SECTORS)
+    nav_rows: int = key(30, "Navigation / occupancy grid rows over the frame", lo=1,
+                        hi=MAX_NAV_CELLS, note=_NAV_LIMIT)
+    nav_cols: int = key(30, "Navigation / occupancy grid columns over the frame", lo=1,
+                        hi=MAX_NAV_CELLS)
     w_conf: float = key(0.6, "Recommendation weight of the confidence", lo=0,
                         note="S = w_conf*C + w_path*(1-P) + w_dist*(1-D).")
     w_path: float = key(0.3, "Recommendation weight of the A* path length", lo=0)

@@ -14,13 +14,15 @@ Types: ``bool``, ``int``, ``float`` (an int is taken as a float), ``str``, ``Lis
 of them (a lone item is taken as a list of one) and ``Optional[...]`` of any of these (null
 allowed; for a string "" is null too). Limits: ``lo``/``hi`` (numbers and number items;
 ``lo_open``/``hi_open`` exclude the bound), ``length``/``min_length`` (lists), ``nonempty``
-(strings and string items) and ``path`` (strings: ``~`` expanded).
+(strings and string items), ``pattern`` (strings: a regular expression the whole string must
+match, described in words by ``pattern_doc``) and ``path`` (strings: ``~`` expanded).
 """
 
 import dataclasses
 import difflib
 import math
 import os
+import re
 import textwrap
 import typing
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Type, TypeVar
@@ -49,6 +51,8 @@ class Spec:
     length: Optional[int] = None
     min_length: int = 0
     nonempty: bool = False
+    pattern: str = ""
+    pattern_doc: str = ""
     path: bool = False
     note: str = ""
     group: str = ""
@@ -94,7 +98,8 @@ class Spec:
         if t is bool:
             ok = isinstance(v, bool)
         elif t is str:
-            ok = isinstance(v, str) and (v != "" or not self.nonempty)
+            ok = (isinstance(v, str) and (v != "" or not self.nonempty)
+                  and (not self.pattern or re.fullmatch(self.pattern, v) is not None))
         else:
             ok = (isinstance(v, (int, float)) and not isinstance(v, bool)
                   and (t is float or isinstance(v, int)))
@@ -137,6 +142,8 @@ class Spec:
         if self.item is str:
             if self.path:
                 one, many = "a path", "paths"
+            elif self.pattern:
+                one, many = "a string of " + self.pattern_doc, "strings of " + self.pattern_doc
             elif self.nonempty:
                 one, many = "a non-empty string", "non-empty strings"
         if self.is_list:
@@ -164,7 +171,7 @@ def _as_float(v: Any) -> Optional[float]:
 def key(default: Any, doc: str, **limits: Any) -> Any:
     """Declare a key as a dataclass field: its default, its one-line meaning, its limits
     (``lo``, ``hi``, ``lo_open``, ``hi_open``, ``length``, ``min_length``, ``nonempty``,
-    ``path``) and, for the YAML, ``note`` (more explanation) and ``group`` (a heading)."""
+    ``pattern`` with ``pattern_doc``, ``path``) and, for the YAML, ``note`` (more explanation) and ``group`` (a heading)."""
     spec = Spec(default, doc, **limits)
     if isinstance(default, list):
         return dataclasses.field(default_factory=lambda: list(default), metadata={_SPEC: spec})
