@@ -42,6 +42,7 @@ install(DIRECTORY config launch rviz
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/ros/camera.test)
+  add_rostest(test/ros/camera_faults.test)
   add_rostest(test/ros/bus.test)
   add_rostest(test/ros/hz_video.test)
   add_rostest(test/ros/slam_hz.test)
