@@ -71,10 +71,13 @@ detector_node:
   overlay: true             # true or false
 
 planner_node:
-  # Obstacle mask image (non-zero = obstacle, the frame's size); "" = none. A mask published on
-  # planner/mask (mono8 or bgr8) replaces it from then on.
+  # Obstacle mask image (the frame's size); "" = none. Obstacle = a non-zero colour that is
+  # opaque (alpha is transparency: alpha below half scale is free). A mask published on
+  # planner/mask (mono8/16, bgr8/16, rgb8/16, bgra8/16, rgba8/16, ...) replaces it from then on.
   mask: ''                  # a string
-  # Scale a mask of another size to the frame (else an error)
+  # Scale a mask of another size to the frame, nearest neighbour. Else a ~mask file of another
+  # size is a fatal error, and a planner/mask image of another size makes every frame planned as
+  # all blocked, with an ERROR (never as free).
   resize_mask: false        # true or false
   # Frame of planner/occupancy, cost_field, path and markers: "" = the image's. The grid is a
   # plane `grid_depth` metres in front of the camera, `grid_resolution` metres per cell.

@@ -309,9 +309,15 @@ class PlannerNodeParams(Section):
     """planner_node's private params (config/ros.yaml's planner_node)."""
 
     mask: str = key(
-        "", "Obstacle mask image (non-zero = obstacle, the frame's size); \"\" = none",
-        note="A mask published on planner/mask (mono8 or bgr8) replaces it from then on.")
-    resize_mask: bool = key(False, "Scale a mask of another size to the frame (else an error)")
+        "", "Obstacle mask image (the frame's size); \"\" = none",
+        note="Obstacle = a non-zero colour that is opaque (alpha is transparency: alpha below "
+             "half scale is free). A mask published on planner/mask (mono8/16, bgr8/16, "
+             "rgb8/16, bgra8/16, rgba8/16, ...) replaces it from then on.")
+    resize_mask: bool = key(
+        False, "Scale a mask of another size to the frame, nearest neighbour",
+        note="Else a ~mask file of another size is a fatal error, and a planner/mask image of "
+             "another size makes every frame planned as all blocked, with an ERROR (never as "
+             "free).")
     grid_frame: str = key(
         "", "Frame of planner/occupancy, cost_field, path and markers: \"\" = the image's",
         note="The grid is a plane `grid_depth` metres in front of the camera, "
