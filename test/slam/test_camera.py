@@ -3,7 +3,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from rescue_vslam.errors import InputError
-from rescue_vslam.slam.camera import PinholeCamera, load_calibration, scale_for_size
+from rescue_vslam.slam.camera import (PinholeCamera, check_distortion, load_calibration,
+                                     scale_for_size)
 
 CAMERA_INFO = """image_width: 640
 image_height: 480
@@ -111,3 +112,124 @@ def test_the_one_projection_against_a_hand_computation():
     assert cam.project(X[:1] @ R.T + [0.5, 0.0, 1.0]).tolist() == [uv[0].tolist()]
     empty_uv, empty_z = project(np.zeros((0, 3)), K4, T_cw)
     assert empty_uv.shape == (0, 2) and empty_z.shape == (0,)
+
+
+# ---- distortion models (plumb_bob, rational_polynomial, equidistant) ----
+
+LENSES = {
+    # a wide-ish webcam, a rational lens, a fisheye: strong enough that a wrong model shows
+    "plumb_bob": [-0.28, 0.09, 0.0012, -0.0008, -0.012],
+    "rational_polynomial": [0.9, -0.1, 0.001, -0.002, 0.02, 1.2, 0.05, 0.01],
+    "equidistant": [-0.02, 0.01, -0.004, 0.0005],
+}
+
+
+def _lens(model, width=640, height=480):
+    return PinholeCamera(420.0, 421.0, 319.5, 241.0, width, height, LENSES[model], model)
+
+
+@pytest.mark.parametrize("model", sorted(LENSES))
+@settings(max_examples=80, deadline=None)
+@given(u=st.floats(20, 620), v=st.floats(20, 460))
+def test_undistort_inverts_distort_for_each_model(model, u, v):
+    cam = _lens(model)
+    ideal = np.array([[u, v]])
+    raw = cam.distort(ideal)
+    assert np.all(np.isfinite(raw))
+    assert np.allclose(cam.undistort(raw), ideal, atol=1e-3)
+
+
+@pytest.mark.parametrize("model", sorted(LENSES))
+def test_each_model_is_its_own_not_plumb_bob(model):
+    """A corner pixel lands elsewhere under each model: the coefficients are read as the model
+    says, not as five plumb_bob numbers (what the node did before: D[:5])."""
+    cam = _lens(model)
+    corner = np.array([[40.0, 30.0]])
+    moved = cam.distort(corner)
+    assert np.linalg.norm(moved - corner) > 2.0
+    if model != "plumb_bob":
+        # the same numbers cut to plumb_bob's five (four for the fisheye's)
+        as_plumb_bob = PinholeCamera(420.0, 421.0, 319.5, 241.0, 640, 480, LENSES[model][:5],
+                                     "plumb_bob")
+        assert np.linalg.norm(as_plumb_bob.distort(corner) - moved) > 1.0
+
+
+def test_fisheye_matches_the_equidistant_formula():
+    """theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8), by hand."""
+    cam = _lens("equidistant")
+    k = LENSES["equidistant"]
+    x, y = 0.8, -0.3                         # a normalised ray
+    r = np.hypot(x, y)
+    th = np.arctan(r)
+    thd = th * (1 + k[0] * th ** 2 + k[1] * th ** 4 + k[2] * th ** 6 + k[3] * th ** 8)
+    expect = [cam.fx * x * thd / r + cam.cx, cam.fy * y * thd / r + cam.cy]
+    got = cam.distort(np.array([[cam.fx * x + cam.cx, cam.fy * y + cam.cy]]))
+    assert np.allclose(got, [expect], atol=1e-6)
+
+
+@pytest.mark.parametrize("model, coefficients, match", [
+    ("kannala_brandt", [0.1, 0.0, 0.0, 0.0], "distortion_model 'kannala_brandt' is not supported"),
+    ("plumb_bob", [0.1, 0.2, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0], "plumb_bob takes 5 coefficients"),
+    ("rational_polynomial", [0.1, 0.2, 0.0, 0.0, 0.01], "rational_polynomial takes 8"),
+    ("equidistant", [0.1, 0.2, 0.3, 0.4, 0.5], "equidistant takes 4"),
+    ("plumb_bob", [0.1, float("nan"), 0, 0, 0], "non-finite"),
+])
+def test_what_cannot_be_modelled_is_refused_in_one_line(model, coefficients, match):
+    with pytest.raises(InputError, match=match) as info:
+        check_distortion(model, coefficients, "calibration x.yaml")
+    assert "\n" not in str(info.value) and str(info.value).startswith("calibration x.yaml")
+
+
+@pytest.mark.parametrize("model, coefficients, want_model, want", [
+    ("plumb_bob", [0.1, 0.2, 0.0, 0.0], "plumb_bob", [0.1, 0.2, 0, 0, 0]),         # 4 padded
+    ("plumb_bob", [0.1, 0.2, 0, 0, 0.3, 0, 0, 0], "plumb_bob", [0.1, 0.2, 0, 0, 0.3]),  # padded D
+    ("", [0.1, 0, 0, 0, 0], "plumb_bob", [0.1, 0, 0, 0, 0]),                     # ROS default
+    ("whatever", [0, 0, 0, 0], "plumb_bob", [0, 0, 0, 0, 0]),                     # no distortion
+    ("equidistant", [], "equidistant", [0, 0, 0, 0]),
+])
+def test_what_can_be_modelled_is_normalised(model, coefficients, want_model, want):
+    got_model, got = check_distortion(model, coefficients)
+    assert got_model == want_model and got.tolist() == pytest.approx(want)
+
+
+@pytest.mark.parametrize("model", sorted(LENSES))
+def test_camera_info_yaml_reads_each_model(tmp_path, model):
+    text = CAMERA_INFO.replace("distortion_model: plumb_bob", "distortion_model: " + model) \
+        .replace("cols: 5\n  data: [-0.2, 0.05, 0.001, -0.002, 0.0]",
+                 "cols: %d\n  data: %r" % (len(LENSES[model]), LENSES[model]))
+    path = tmp_path / "cam.yaml"
+    path.write_text(text)
+    cam = load_calibration(str(path))
+    assert cam.model == model and cam.dist.tolist() == pytest.approx(LENSES[model])
+
+
+def test_camera_info_yaml_with_an_unknown_model_is_refused(tmp_path):
+    path = tmp_path / "cam.yaml"
+    path.write_text(CAMERA_INFO.replace("distortion_model: plumb_bob",
+                                        "distortion_model: double_sphere"))
+    with pytest.raises(InputError, match=r"cam.yaml: distortion_model 'double_sphere'"):
+        load_calibration(str(path))
+
+
+@settings(max_examples=60, deadline=None)
+@given(s=st.sampled_from([0.25, 0.5, 0.75, 1.5, 2.0]), u=st.floats(0, 1), v=st.floats(0, 1))
+def test_a_scaled_calibration_sees_the_same_rays(s, u, v):
+    """A calibration scaled to a resized image: the pixel at the same place of the picture
+    (pixel centres scaled) undistorts to the same ray."""
+    cam = _lens("plumb_bob")
+    w, h = int(640 * s), int(480 * s)
+    small = scale_for_size(cam, (w, h), allow_scaling=True)
+    assert (small.width, small.height) == (w, h) and small.model == cam.model
+    px = np.array([[u * 639, v * 479]])
+    px_small = (px + 0.5) * [w / 640.0, h / 480.0] - 0.5
+    ray = cam.unproject(cam.undistort(px))
+    ray_small = small.unproject(small.undistort(px_small))
+    assert np.allclose(ray, ray_small, atol=1e-6)
+
+
+def test_another_aspect_ratio_is_not_scaled():
+    cam = _lens("plumb_bob")
+    with pytest.raises(InputError, match="another aspect ratio"):
+        scale_for_size(cam, (640, 360), allow_scaling=True)
+    with pytest.raises(InputError, match="640x480 images, frames are 320x240"):
+        scale_for_size(cam, (320, 240))  # scaling not asked for: the CLI's strict check
