@@ -12,6 +12,13 @@ model), all of it here:
   (waiting there if it is not done yet). Results land at fixed points of the sequence, so a
   run does not depend on thread timing. It owns the worker, which also runs the final global
   BA (:meth:`BackgroundBa.run`) after the pipeline has stopped.
+
+Recovery: a job that fails (the solver raised, or the worker process died: killed, out of
+memory) is dropped, its keyframe simply not optimised that round, and the map goes on; a dead
+worker is started again before the next job. The first failure is reported in one line
+(``report``), later ones only counted (:attr:`BackgroundBa.failures`), so a worker that keeps
+failing does not flood the log, and a blocking :meth:`BackgroundBa.run` (the final global BA)
+is tried once more on a new worker before its error goes up.
 """
 
 import contextlib
@@ -23,7 +30,7 @@ import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Callable, Optional, Tuple
+from typing import Any, Callable, List, Optional, Tuple
 
 
 # ---- the worker process ----
@@ -50,40 +57,82 @@ def _recv(stream) -> Any:
     return pickle.loads(_read_exact(stream, n))
 
 
+class WorkerDied(RuntimeError):
+    """The worker process is gone (its pipe closed): it must be started again."""
+
+
 class BaWorker:
     """``worker(*args)`` runs :func:`bundle_adjustment.local_ba_problem` in the worker
-    process (started here, ~0.6 s; a ROS node starts it before the first image comes)."""
+    process (started here, ~0.6 s; a ROS node starts it before the first image comes). A
+    request to a dead worker raises :class:`WorkerDied`; :meth:`restart` starts a new one."""
 
     def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.proc = None  # type: Optional[subprocess.Popen]
+        self.starts = 0
+        self._start()
+
+    def _start(self) -> None:
         env = dict(os.environ)
         pkg_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         env["PYTHONPATH"] = pkg_root + os.pathsep + env.get("PYTHONPATH", "")
         env.setdefault("OMP_NUM_THREADS", "1")
         self.proc = subprocess.Popen([sys.executable, "-m", "rescue_vslam.slam.ba_server"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
-        self._lock = threading.Lock()
+        self.starts += 1
         self.call("ping")
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
 
     def call(self, name: str, *args: Any) -> Any:
         with self._lock:
-            _send(self.proc.stdin, (name, args))
-            ok, result = _recv(self.proc.stdout)
+            try:
+                _send(self.proc.stdin, (name, args))
+                ok, result = _recv(self.proc.stdout)
+            except (EOFError, OSError, ValueError) as exc:  # pipe closed: the process is gone
+                raise WorkerDied("bundle-adjustment worker died (%s)"
+                                 % (self._exit_text() or exc))
         if not ok:
             raise RuntimeError("bundle-adjustment worker failed: %s" % result)
         return result
 
+    def _exit_text(self) -> str:
+        try:
+            code = self.proc.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            return ""
+        return "killed by signal %d" % -code if code < 0 else "exit status %d" % code
+
+    def restart(self) -> None:
+        """A new worker process in place of this one (dead or not)."""
+        with self._lock:
+            self._stop()
+        self._start()
+
     def __call__(self, *args: Any) -> Any:
         return self.call("local_ba", *args)
 
-    def close(self) -> None:
-        if self.proc.poll() is None:
+    def _stop(self) -> None:
+        proc = self.proc
+        if proc is None:
+            return
+        if proc.poll() is None:
             try:
-                _send(self.proc.stdin, ("quit", ()))
-                self.proc.stdin.close()
-                self.proc.wait(timeout=5)
+                _send(proc.stdin, ("quit", ()))
+                proc.stdin.close()
+                proc.wait(timeout=5)
             except (OSError, subprocess.TimeoutExpired, ValueError):
-                self.proc.kill()
-                self.proc.wait()
+                proc.kill()
+                proc.wait()
+        for stream in (proc.stdin, proc.stdout):
+            try:
+                stream.close()
+            except (OSError, ValueError):
+                pass
+
+    def close(self) -> None:
+        self._stop()
 
 
 def serve() -> int:
@@ -133,13 +182,18 @@ class BackgroundBa:
     ``worker``: the process that solves the jobs (:meth:`start`) and the blocking calls
     (:meth:`run`); None for one driven only through :meth:`submit` with a solver of its own.
     ``timers``: a ``StageTimers`` for "local_ba" (the solve) and "wait_for_ba" (waiting for
-    a result to apply)."""
+    a result to apply). ``report``: called with one line at the first failed job (default:
+    stderr); see the module's doc, Recovery."""
 
     def __init__(self, worker: Optional[BaWorker] = None, delay_frames: int = 1,
-                 timers=None) -> None:
+                 timers=None, report: Optional[Callable[[str], None]] = None) -> None:
         self.worker = worker
         self.delay_frames = int(delay_frames)
         self.timers = timers
+        self.report = report or _to_stderr
+        self.failures = 0          # jobs dropped because they failed
+        self.restarts = 0          # worker processes started again
+        self.errors = []  # type: List[str]  # the failures' messages, the latest few
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="local-ba")
         self._pending = None  # type: Optional[Tuple[BaJob, Any]]
         self.due_frame = -1
@@ -162,10 +216,32 @@ class BackgroundBa:
 
     # ---- solving ----
     def run(self, *args: Any) -> Any:
-        """``local_ba_problem(*args)`` in the worker, in the caller's thread (blocking)."""
+        """``local_ba_problem(*args)`` in the worker, in the caller's thread (blocking); a
+        worker found dead is started again and the problem tried once more."""
         if self.worker is None:
             raise RuntimeError("this background BA has no worker process")
-        return self.worker(*args)
+        self._revive()
+        try:
+            return self.worker(*args)
+        except WorkerDied as exc:
+            self._failed(exc, "tried again on a new worker")
+            self._revive()
+            return self.worker(*args)
+
+    def _revive(self) -> None:
+        """A dead worker process started again (before a job is sent to it)."""
+        worker = self.worker
+        if worker is not None and hasattr(worker, "alive") and not worker.alive():
+            worker.restart()
+            self.restarts += 1
+
+    def _failed(self, exc: BaseException, what: str) -> None:
+        self.failures += 1
+        self.errors = (self.errors + ["%s: %s" % (type(exc).__name__, exc)])[-5:]
+        if self.failures == 1:
+            self.report("local bundle adjustment failed (%s: %s); %s, the map goes on "
+                        "(later failures are counted, not logged)"
+                        % (type(exc).__name__, exc, what))
 
     def _solve(self, job: BaJob) -> Any:
         with self._time("local_ba"):
@@ -183,6 +259,12 @@ class BackgroundBa:
             raise RuntimeError("the background BA has stopped")
         if self._pending is not None:
             raise RuntimeError("a local BA is already pending")
+        try:
+            self._revive()
+        except Exception as exc:  # (no new process: this job fails, the next one tries again)
+            self._pending = (job, _failed_future(exc))
+            self.due_frame = due_frame
+            return
         self._pending = (job, self._pool.submit(solve, job))
         self.due_frame = due_frame
 
@@ -193,12 +275,20 @@ class BackgroundBa:
         return self._pending is None or self._pending[1].done()
 
     def collect(self) -> Optional[tuple]:
-        """(job, result) of the pending BA once it is done (its error re-raised), or None."""
+        """(job, result) of the pending BA once it is done, or None: none pending, or it
+        failed (then it is dropped, reported once and counted; a dead worker is started again
+        for the next job)."""
         if self._pending is None:
             return None
         job, future = self._pending
         self._pending = None
-        return job, future.result()
+        try:
+            return job, future.result()
+        except Exception as exc:
+            self._failed(exc, "its keyframe is not optimised this round"
+                         + (" and the worker is started again" if isinstance(exc, WorkerDied)
+                            else ""))
+            return None
 
     def finish(self, apply: Apply) -> None:
         """Wait for the pending BA, if any, and ``apply(job, result)``."""
@@ -218,9 +308,9 @@ class BackgroundBa:
         self.collect()
 
     def stop(self, apply: Optional[Apply] = None) -> None:
-        """End the pipeline: the pending BA applied with ``apply`` (dropped without), its
-        thread stopped. The worker stays, for :meth:`run`, until :meth:`close`. An error of
-        the pending BA is raised after the thread has stopped."""
+        """End the pipeline: the pending BA applied with ``apply`` (dropped without, or when
+        it failed), its thread stopped. The worker stays, for :meth:`run`, until
+        :meth:`close`. An error of ``apply`` is raised after the thread has stopped."""
         try:
             if apply is not None and self.running:
                 self.finish(apply)
@@ -230,10 +320,26 @@ class BackgroundBa:
             self._pool.shutdown(wait=True)
 
     def close(self) -> None:
-        """Stop everything, the worker process too; never raises."""
+        """Stop everything, the worker process too; never raises. A job still being solved
+        is not waited for: the worker is stopped under it (its thread then ends at once)."""
         self.running = False
         self._pending = None
+        worker, self.worker = self.worker, None
+        if worker is not None:
+            try:
+                worker.close()
+            except Exception:  # (never raises)
+                pass
         self._pool.shutdown(wait=True)
-        if self.worker is not None:
-            self.worker.close()
-            self.worker = None
+
+
+def _to_stderr(message: str) -> None:
+    sys.stderr.write("rescue_vslam: %s\n" % message)
+    sys.stderr.flush()
+
+
+def _failed_future(exc: BaseException):
+    from concurrent.futures import Future
+    future = Future()  # type: Future
+    future.set_exception(exc)
+    return future
