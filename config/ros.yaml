@@ -55,8 +55,10 @@ slam_node:
   published_frame: ''       # a string
   # Publish slam/map_points every N-th frame (the cloud is the biggest message)
   cloud_every: 5            # an integer >= 1
-  # Keep at most this many poses in slam/path (0 = all)
-  path_length: 0            # an integer >= 0
+  # Keep at most this many poses in slam/path, the latest (0 = all). Bounds the message and its
+  # cost on a long mission (3000 = 5 min at 10 fps); 0 lets it grow without end. Older poses
+  # leave the message: a subscriber that needs the whole trajectory keeps what it got before.
+  path_length: 3000         # an integer >= 0
   # YAML file overriding keys of config/slam.yaml ("" = the library defaults)
   slam_config: ''           # a string
   # mask_people: seconds an image waits for its detections (then: no person boxes). The detector

@@ -2,6 +2,7 @@
 ROS fatal error naming what is at fault, and the node exits with status 2."""
 
 import sys
+import threading
 import time
 from typing import Callable
 
@@ -30,10 +31,16 @@ def _log_fatal_to_rosout(message: str, timeout: float = 5.0) -> None:
 
 
 def fatal(message: str) -> None:
-    """From a callback: log a ROS fatal error and shut the node down; it exits with status 2."""
+    """From a callback: log a ROS fatal error and shut the node down; it exits with status 2
+    (``run_node``'s main thread exits once rospy.spin returns).
+
+    The shutdown runs in a thread of its own: rospy runs the on_shutdown hooks in the thread
+    that signals, and a hook that takes a lock the calling callback holds (a node's close())
+    would otherwise wait for ever: the node then neither exited nor stopped on SIGINT."""
     rospy.logfatal(message)
     _FATAL.append(message)
-    rospy.signal_shutdown(message)
+    threading.Thread(target=rospy.signal_shutdown, args=(message,), name="fatal-shutdown",
+                     daemon=True).start()
 
 
 def run_node(main: Callable[[], None]) -> None:

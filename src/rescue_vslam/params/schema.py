@@ -261,7 +261,11 @@ class SlamNodeParams(Section):
              "to publish map -> base instead, so that map -> base -> camera stays one tree.")
     cloud_every: int = key(
         5, "Publish slam/map_points every N-th frame (the cloud is the biggest message)", lo=1)
-    path_length: int = key(0, "Keep at most this many poses in slam/path (0 = all)", lo=0)
+    path_length: int = key(
+        3000, "Keep at most this many poses in slam/path, the latest (0 = all)", lo=0,
+        note="Bounds the message and its cost on a long mission (3000 = 5 min at 10 fps); "
+             "0 lets it grow without end. Older poses leave the message: a subscriber that "
+             "needs the whole trajectory keeps what it got before.")
     slam_config: str = key(
         "", "YAML file overriding keys of config/slam.yaml (\"\" = the library defaults)")
     detections_wait_s: float = key(

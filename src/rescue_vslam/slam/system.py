@@ -561,6 +561,27 @@ class SlamSystem:
         return self._chained([seg["trajectory"] for seg in self.segments]
                              + [self._local_trajectory()])
 
+    def recent_trajectory(self, keyframes: int, limit: int) -> Optional[List[Tuple[int, float,
+                                                                              np.ndarray]]]:
+        """The latest entries of :meth:`trajectory`: back to the frames posed on the
+        ``keyframes``-th newest reference keyframe (what a local BA moves), at most ``limit``;
+        the cost does not grow with the run. None with several maps (chaining them moves
+        every pose: ask :meth:`trajectory`)."""
+        if self.segments:
+            return None
+        out, refs = [], set()
+        with self.map.lock:
+            for i, t, ref, T_rel in reversed(self.frames):
+                if ref not in refs:
+                    if len(refs) >= keyframes:
+                        break
+                    refs.add(ref)
+                out.append((i, t, inv_T(T_rel @ self.map.resolved_pose(ref))))
+                if len(out) >= limit:
+                    break
+        out.reverse()
+        return out
+
     def keyframe_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
         if not self.segments:
             return self._local_keyframes()
