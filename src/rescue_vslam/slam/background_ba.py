@@ -152,15 +152,19 @@ def serve() -> int:
         if name == "quit":
             return 0
         try:
-            if name == "ping":
-                result = "pong"
-            elif name == "local_ba":
-                result = local_ba_problem(*args)
-            else:
-                raise ValueError("unknown request %r" % name)
-            _send(stdout, (True, result))
-        except Exception as exc:  # reported to the caller
-            _send(stdout, (False, "%s: %s" % (type(exc).__name__, exc)))
+            try:
+                if name == "ping":
+                    result = "pong"
+                elif name == "local_ba":
+                    result = local_ba_problem(*args)
+                else:
+                    raise ValueError("unknown request %r" % name)
+                reply = (True, result)
+            except Exception as exc:  # reported to the caller
+                reply = (False, "%s: %s" % (type(exc).__name__, exc))
+            _send(stdout, reply)
+        except (BrokenPipeError, ValueError, OSError):
+            return 0  # the caller is gone (it stopped, or was killed): nothing to answer
 
 
 # ---- the pipeline ----
