@@ -17,15 +17,17 @@ seen from and follow it when the map moves (loop closures, the final bundle adju
 import os
 import sys
 import time
+from contextlib import ExitStack
 from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 
+from rescue_vslam.app import signals
 from rescue_vslam.app.modes import AnnotationWriter, warn
 from rescue_vslam.app.slam_mode import accuracy, accuracy_text, prefetched
 from rescue_vslam.detection.detector import Detector
 from rescue_vslam.io.media import open_frames, read_mask
-from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, ensure_dir
+from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, as_output_dir
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
 from rescue_vslam.params.loader import load_config, load_params
 from rescue_vslam.planning.occupancy import build_occupancy
@@ -70,7 +72,7 @@ def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: flo
     return prefetched(frames, work, "detect-extract")
 
 
-def run_mission(source: str, calib: str, out_dir: str = "out/mission",
+def run_mission(source: str, calib: str, out_dir="out/mission",
                 camera_height_m: Optional[float] = None, mask_path: Optional[str] = None,
                 max_frames: Optional[int] = None, model: Optional[str] = None,
                 config: Optional[str] = None, slam_config: Optional[str] = None,
@@ -78,7 +80,11 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
                 detector: Optional[Detector] = None, progress: Optional[bool] = None,
                 seed: int = 0) -> Dict[str, Any]:
     """Run the mission on ``source``; writes the files of docs/interfaces.md §6 into
-    ``out_dir`` and returns a summary (the summary line's numbers and more)."""
+    ``out_dir`` (a folder, whose outputs are replaced, or the CLI's OutputDir, checked) and
+    returns a summary (the summary line's numbers and more). A stop signal (see
+    :mod:`rescue_vslam.app.signals`) ends the loop; every file is then written for the frames
+    done (without SLAM's final bundle adjustment), and ``summary["interrupted"]`` is set."""
+    out = as_output_dir(out_dir)
     cfg = load_config(config, {"model_path": model} if model else None)
     overrides = dict(slam_overrides or {})
     if camera_height_m is not None:
@@ -92,57 +98,77 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
     mask = read_mask(mask_path, width, height) if mask_path else None
     occupancy = build_occupancy(mask, cfg.nav_rows, cfg.nav_cols)
     gt_poses = read_kitti_poses(gt) if gt else None
-    ensure_dir(out_dir)
     detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes)
     system = SlamSystem(camera, params, vocabulary_for(params), seed)
     tracker = SurvivorTracker(fps=fps)
     view = MetricView(system, params.camera_height_m, seed, warn=warn)
     K = camera.K
     dist = camera.dist if camera.has_distortion else None
-    video = AnnotationWriter(AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), fps), cfg)
-    csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
     from tqdm import tqdm
-    bar = tqdm(total=frames.expected_count or None, unit="frame", desc="mission",
-               disable=not (sys.stderr.isatty() if progress is None else progress),
-               dynamic_ncols=True)
     n = 0
-    t0 = time.perf_counter()
-    try:
-        for index, image, detections, frame in _detect_and_extract(system, detector,
-                                                                   frames.frames(), fps):
-            pose = system.process_frame(frame)
-            plan = plan_frame(detections, width, height, cfg, occupancy=occupancy)
-            csv_out.write_frame(index, plan)
-            ids = {}  # type: Dict[int, int]  # detection index -> survivor id
-            if pose is not None:
-                view.refresh(tracker)
-                ref = system.reference_keyframe()
-                T_wc = scaled_pose(pose, view.scale)
-                sightings, placed_of = [], []
-                floor = view.plane_for(T_wc)
-                for k, det in enumerate(detections):
-                    placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, floor,
-                                          view.points, (width, height), dist=dist)
-                    if placed is not None:
-                        sightings.append(Sighting.from_placement(placed, det.confidence))
-                        placed_of.append(k)
-                if sightings:
-                    if ref is None:
-                        got = tracker.update(index, sightings)
-                    else:
-                        got = tracker.update(index, sightings, keyframe_id=ref[0],
-                                             keyframe_pose=scaled_pose(ref[1], view.scale))
-                    ids = {k: i for k, i in zip(placed_of, got) if i is not None}
-            video.write(label_survivors(image, detections, ids), plan)
-            n += 1
-            bar.update(1)
+    stack = ExitStack()
+    stack.callback(out.end)
+    stack.callback(system.close)
+    with stack:
+        out_dir = out.begin()
+        csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
+        stack.callback(csv_out.close)
+        annotated = AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), fps)
+        video = AnnotationWriter(annotated, cfg)
+        stack.callback(video.close)
+        bar = tqdm(total=frames.expected_count or None, unit="frame", desc="mission",
+                   disable=not (sys.stderr.isatty() if progress is None else progress),
+                   dynamic_ncols=True)
+        stack.callback(bar.close)
+        t0 = time.perf_counter()
+        with signals.graceful():
+            for index, image, detections, frame in _detect_and_extract(system, detector,
+                                                                       frames.frames(), fps):
+                if signals.requested():
+                    break
+                pose = system.process_frame(frame)
+                plan = plan_frame(detections, width, height, cfg, occupancy=occupancy)
+                csv_out.write_frame(index, plan)
+                ids = {}  # type: Dict[int, int]  # detection index -> survivor id
+                if pose is not None:
+                    view.refresh(tracker)
+                    ref = system.reference_keyframe()
+                    T_wc = scaled_pose(pose, view.scale)
+                    sightings, placed_of = [], []
+                    floor = view.plane_for(T_wc)
+                    for k, det in enumerate(detections):
+                        placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, floor,
+                                              view.points, (width, height), dist=dist)
+                        if placed is not None:
+                            sightings.append(Sighting.from_placement(placed, det.confidence))
+                            placed_of.append(k)
+                    if sightings:
+                        if ref is None:
+                            got = tracker.update(index, sightings)
+                        else:
+                            got = tracker.update(index, sightings, keyframe_id=ref[0],
+                                                 keyframe_pose=scaled_pose(ref[1], view.scale))
+                        ids = {k: i for k, i in zip(placed_of, got) if i is not None}
+                video.write(label_survivors(image, detections, ids), plan)
+                n += 1
+                bar.update(1)
         t_loop = time.perf_counter()
-        system.finish()
-    finally:
         bar.close()
-        csv_out.close()
         video.close()
+        for problem in annotated.problems:
+            warn(problem)
+        if not signals.requested():
+            system.finish()
         system.close()
+        summary = _write_mission_files(out_dir, system, view, tracker, n, t_loop - t0)
+    if gt_poses is not None:
+        summary.update(accuracy(summary["trajectory"], gt_poses, fps, summary["metric"]))
+    summary["interrupted"] = signals.requested() is not None
+    return summary
+
+
+def _write_mission_files(out_dir: str, system: SlamSystem, view: MetricView,
+                         tracker: SurvivorTracker, n: int, loop_s: float) -> Dict[str, Any]:
     # the outputs in the final map's metric scale; survivors follow their keyframes there
     s, metric = view.final_scale()
     poses = system.keyframe_poses()
@@ -160,15 +186,11 @@ def run_mission(source: str, calib: str, out_dir: str = "out/mission",
     save_mission_map(os.path.join(out_dir, "mission_map.png"), traj, points, survivors,
                      metric=metric)
     status = system.status()
-    loop_s = t_loop - t0
-    summary = {"frames": n, "keyframes": status.keyframes, "points": int(len(points)),
-               "loops": status.loop_closures, "survivors": len(survivors), "scale": s,
-               "metric": metric,
-               "fps": n / loop_s if loop_s > 0 else 0.0, "frames_with_pose": len(traj),
-               "survivor_list": survivors, "trajectory": traj}
-    if gt_poses is not None:
-        summary.update(accuracy(traj, gt_poses, fps, metric))
-    return summary
+    return {"frames": n, "keyframes": status.keyframes, "points": int(len(points)),
+            "loops": status.loop_closures, "survivors": len(survivors), "scale": s,
+            "metric": metric,
+            "fps": n / loop_s if loop_s > 0 else 0.0, "frames_with_pose": len(traj),
+            "survivor_list": survivors, "trajectory": traj}
 
 
 def summary_line(summary: Mapping[str, Any]) -> str:
@@ -192,6 +214,8 @@ def add_mission_parser(subparsers) -> None:
                    help="camera height above the floor in metres: makes the map metric")
     p.add_argument("--mask", default=None, help="obstacle mask for the per-frame planner")
     p.add_argument("--out", default="out/mission", help="output folder (default out/mission)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the outputs of an earlier run in --out (else that is refused)")
     p.add_argument("--max-frames", type=_positive_int, default=None, metavar="N")
     p.add_argument("--model", default=None, help="YOLO model")
     p.add_argument("--config", default=None, help="YAML overriding keys of config/rescue.yaml")
@@ -202,9 +226,12 @@ def add_mission_parser(subparsers) -> None:
 
 
 def run_mission_command(args) -> int:
+    from rescue_vslam.app.cli import interrupted_status, output_dir
+    out = output_dir(args, "out/mission", [args.source, args.calib, args.mask, args.config,
+                                           args.slam_config, args.gt])
     overrides = {"mask_people": False} if args.no_mask_people else None
-    summary = run_mission(args.source, args.calib, args.out, args.camera_height, args.mask,
+    summary = run_mission(args.source, args.calib, out, args.camera_height, args.mask,
                           args.max_frames, args.model, args.config, args.slam_config,
                           overrides, args.gt)
     print(summary_line(summary), flush=True)
-    return 0
+    return interrupted_status("%d frame(s)" % summary["frames"])

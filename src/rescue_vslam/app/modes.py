@@ -4,6 +4,7 @@ files."""
 import os
 import sys
 from collections import Counter
+from contextlib import ExitStack
 from typing import Callable, Dict, List, Optional
 
 import numpy as np
@@ -11,9 +12,10 @@ import numpy as np
 from rescue_vslam.params.loader import Config
 from rescue_vslam.viz.overlays import draw_navigation_overlay, draw_sector_overlay, side_by_side
 from rescue_vslam.io.media import VideoSource, read_image, read_mask
-from rescue_vslam.io.outputs import (AnnotatedVideo, RecommendationCsv, ensure_dir, reference_folder,
-                      reference_indices, write_frame_artefacts, write_recommendations_csv,
-                      write_reference_frame)
+from rescue_vslam.io.outputs import (AnnotatedVideo, RecommendationCsv, as_output_dir,
+                                     reference_folder, reference_indices, write_frame_artefacts,
+                                     write_recommendations_csv, write_reference_frame)
+from rescue_vslam.app import signals
 from rescue_vslam.app.pipeline import Pipeline
 from rescue_vslam.planning.plan import FramePlan
 from rescue_vslam.planning.sectors import cell_label
@@ -55,16 +57,21 @@ def load_mask(mask_path: Optional[str], width: int, height: int, resize: bool) -
     return None if mask_path is None else read_mask(mask_path, width, height, resize)
 
 
-def run_image(image_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
+def run_image(image_path: str, out_dir, config: Config, mask_path: Optional[str] = None,
               resize_mask: bool = False, detector=None) -> FramePlan:
+    """``out_dir``: a folder (what is there is replaced) or an OutputDir (the CLI's, checked)."""
+    out = as_output_dir(out_dir)
     frame = read_image(image_path)
     height, width = frame.shape[:2]
     mask = load_mask(mask_path, width, height, resize_mask)
     pipeline = Pipeline(config, detector, mask)
-    ensure_dir(out_dir)
     plan = pipeline.process(frame, with_cost_field=True)
-    write_frame_artefacts(out_dir, frame, plan, config.grid_rows, config.grid_cols)
-    write_recommendations_csv(os.path.join(out_dir, "recommendations.csv"), [(0, plan)])
+    out_dir = out.begin()
+    try:
+        write_frame_artefacts(out_dir, frame, plan, config.grid_rows, config.grid_cols)
+        write_recommendations_csv(os.path.join(out_dir, "recommendations.csv"), [(0, plan)])
+    finally:
+        out.end()
     print("%s: %d person(s), per sector:" % (image_path, len(plan.persons)))
     print(sector_table(sector_counts([plan], config), config))
     print(describe_target(plan))
@@ -112,9 +119,11 @@ class AnnotationWriter:
         self.queue.put((frame, plan))
 
     def close(self) -> None:
-        """Finish every queued frame, then close the video (renamed into place)."""
-        self.queue.put(None)
-        self.thread.join()
+        """Finish every queued frame, then close the video (annotated.mp4 made from the
+        crash-safe recording); once only."""
+        if self.thread.is_alive():
+            self.queue.put(None)
+            self.thread.join()
         self.video.close()
         self._raise()
 
@@ -141,51 +150,72 @@ def regenerate_references(video_path: str, out_dir: str, wanted: List[int], done
             write_reference_frame(out_dir, index, frame, plan, config.grid_rows, config.grid_cols)
 
 
-def run_video(video_path: str, out_dir: str, config: Config, mask_path: Optional[str] = None,
+def run_video(video_path: str, out_dir, config: Config, mask_path: Optional[str] = None,
               resize_mask: bool = False, max_frames: Optional[int] = None, detector=None,
               progress: Optional[bool] = None,
               on_frame: Optional[Callable[[int, FramePlan], None]] = None) -> int:
-    """Process a video; returns the number of frames processed."""
+    """Process a video; returns the number of frames processed. ``out_dir``: a folder (what
+    is there is replaced) or an OutputDir (the CLI's, checked). A stop signal (see
+    :mod:`rescue_vslam.app.signals`) ends the loop: the outputs then cover the frames done,
+    with the reference frames reached and one of the last frame."""
+    out = as_output_dir(out_dir)
     source = VideoSource(video_path, max_frames)
     mask = load_mask(mask_path, source.width, source.height, resize_mask)
     pipeline = Pipeline(config, detector, mask)
-    ensure_dir(out_dir)
     expected = source.expected_count
     planned = set(reference_indices(expected))
     done_refs = []
     totals = Counter()
     targets = Counter()
-    video = AnnotationWriter(AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), source.fps),
-                             config)
-    csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
-    bar = _progress(expected, disable=not (sys.stderr.isatty() if progress is None else progress))
     processed = 0
-    try:
-        for index, frame in enumerate(source):
-            want_ref = index in planned
-            plan = pipeline.process(frame, with_cost_field=want_ref)
-            csv_out.write_frame(index, plan)
-            video.write(frame, plan)
-            if want_ref:
-                write_reference_frame(out_dir, index, frame, plan, config.grid_rows, config.grid_cols)
-                done_refs.append(index)
-            totals.update(person.sector for person in plan.persons)
-            if plan.target is not None:
-                targets[plan.target.sector] += 1
-            processed = index + 1
-            bar.update(1)
-            if on_frame is not None:
-                on_frame(index, plan)
-    finally:
+    last = None
+    out_dir = out.begin()
+    with ExitStack() as stack:
+        stack.callback(out.end)
+        csv_out = RecommendationCsv(os.path.join(out_dir, "recommendations.csv"))
+        stack.callback(csv_out.close)
+        annotated = AnnotatedVideo(os.path.join(out_dir, "annotated.mp4"), source.fps)
+        video = AnnotationWriter(annotated, config)
+        stack.callback(video.close)
+        bar = _progress(expected, disable=not (sys.stderr.isatty() if progress is None
+                                               else progress))
+        stack.callback(bar.close)
+        with signals.graceful():
+            for index, frame in enumerate(source):
+                if signals.requested():
+                    break
+                want_ref = index in planned
+                plan = pipeline.process(frame, with_cost_field=want_ref)
+                csv_out.write_frame(index, plan)
+                video.write(frame, plan)
+                if want_ref:
+                    write_reference_frame(out_dir, index, frame, plan, config.grid_rows,
+                                          config.grid_cols)
+                    done_refs.append(index)
+                totals.update(person.sector for person in plan.persons)
+                if plan.target is not None:
+                    targets[plan.target.sector] += 1
+                processed = index + 1
+                last = (index, frame)
+                bar.update(1)
+                if on_frame is not None:
+                    on_frame(index, plan)
         bar.close()
-        csv_out.close()
         video.close()
-    if expected and processed < expected:
-        warn("%s ended after %d of %d frames (truncated?); outputs cover the %d frames read"
-             % (video_path, processed, expected, processed))
-    wanted = reference_indices(processed)
-    if sorted(done_refs) != wanted:
-        regenerate_references(video_path, out_dir, wanted, done_refs, pipeline, config)
+        for problem in annotated.problems:
+            warn(problem)
+        if signals.requested():
+            if last is not None and last[0] not in done_refs:
+                plan = pipeline.process(last[1], with_cost_field=True)
+                write_reference_frame(out_dir, last[0], last[1], plan, config.grid_rows,
+                                      config.grid_cols)
+        else:
+            if expected and processed < expected:
+                warn("%s ended after %d of %d frames (truncated?); outputs cover the %d frames "
+                     "read" % (video_path, processed, expected, processed))
+            wanted = reference_indices(processed)
+            if sorted(done_refs) != wanted:
+                regenerate_references(video_path, out_dir, wanted, done_refs, pipeline, config)
     print("%s: %d frame(s); mean persons per frame by sector:" % (video_path, processed))
     names = [cell_label(r, c) for r in range(config.grid_rows) for c in range(config.grid_cols)]
     print(sector_table({n: totals.get(n, 0) / max(processed, 1) for n in names}, config, "%.2f"))

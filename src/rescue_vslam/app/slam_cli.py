@@ -37,6 +37,8 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--calib", required=True,
                    help="KITTI calib.txt (P0 line) or ROS camera_info YAML")
     p.add_argument("--out", default="out/slam", help="output folder (default: out/slam)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the outputs of an earlier run in --out (else that is refused)")
     p.add_argument("--max-frames", type=_positive_int, default=None, metavar="N")
     p.add_argument("--fps", type=_positive_float, default=None, metavar="F",
                    help="frame rate for timestamps (default: 10 for folders, the video's)")
@@ -54,7 +56,9 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_slam_command(args: argparse.Namespace) -> int:
+    from rescue_vslam.app.cli import interrupted_status, output_dir
     from rescue_vslam.app.slam_mode import run_slam, summary_line
+    out = output_dir(args, "out/slam", [args.source, args.calib, args.gt, args.config])
     overrides = {}  # type: Dict[str, Any]
     if getattr(args, "no_loop_closure", False):
         overrides["loop_closure"] = False
@@ -62,10 +66,10 @@ def run_slam_command(args: argparse.Namespace) -> int:
         overrides["threaded"] = False
     if getattr(args, "camera_height", None) is not None:
         overrides["camera_height_m"] = args.camera_height
-    summary = run_slam(args.source, args.calib, out_dir=args.out, max_frames=args.max_frames,
+    summary = run_slam(args.source, args.calib, out_dir=out, max_frames=args.max_frames,
                        fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None)
     print(summary_line(summary), flush=True)
-    return 0
+    return interrupted_status("%d frame(s)" % summary["frames"])
 
 
 def main(argv=None) -> int:

@@ -1,6 +1,8 @@
 """``run_slam``: a whole sequence through the SLAM system, evaluation against ground truth
 when given, and the output files (TUM trajectories, PLY map, top-view plot) written
-atomically once everything has succeeded."""
+atomically at the end. The output folder is checked before the run; a stop signal (see
+:mod:`rescue_vslam.app.signals`) ends the run early, and the files then cover the frames
+done (without the final bundle adjustment)."""
 
 import os
 import time
@@ -14,7 +16,8 @@ from rescue_vslam.slam.camera import load_calibration, scale_for_size
 from rescue_vslam.slam.features import Frame
 from rescue_vslam.slam.evaluation import ate, evaluate_against_kitti, read_kitti_poses
 from rescue_vslam.io.media import open_frames
-from rescue_vslam.io.outputs import check_output_dir
+from rescue_vslam.app import signals
+from rescue_vslam.io.outputs import as_output_dir
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
 from rescue_vslam.params.loader import load_params
 from rescue_vslam.slam.place_recognition import vocabulary_for
@@ -23,12 +26,14 @@ from rescue_vslam.slam.system import SlamSystem
 from rescue_vslam.survivors.metric import MetricView, scaled_pose
 
 
-def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
+def run_slam(source: str, calib: str, out_dir="out/slam",
              max_frames: Optional[int] = None, fps: Optional[float] = None,
              gt: Optional[str] = None, config: Optional[str] = None,
              overrides: Optional[Mapping[str, Any]] = None, seed: int = 0,
              keep_system: bool = False) -> Dict[str, Any]:
-    """Run SLAM on ``source``; returns a summary dict (and writes the files when ``out_dir``)."""
+    """Run SLAM on ``source``; returns a summary dict (and writes the files when ``out_dir``:
+    a folder, whose outputs are replaced, or the CLI's OutputDir, checked)."""
+    out = as_output_dir(out_dir) if out_dir else None
     params = load_params(config, overrides)
     camera = load_calibration(calib)
     frames = open_frames(source, max_frames, colour="grey", devices=False)
@@ -38,18 +43,20 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     fps = fps or frames.fps
     gt_poses = read_kitti_poses(gt) if gt else None
     vocab = vocabulary_for(params)
-    if out_dir:
-        check_output_dir(out_dir)
     t_setup = time.perf_counter()
     system = SlamSystem(camera, params, vocab, seed)
     t_start = time.perf_counter()
     n = 0
     try:
-        for frame in prefetched_frames(system, frames.frames(), fps):
-            system.process_frame(frame)
-            n += 1
+        with signals.graceful():
+            for frame in prefetched_frames(system, frames.frames(), fps):
+                if signals.requested():
+                    break
+                system.process_frame(frame)
+                n += 1
         t_loop = time.perf_counter()
-        system.finish()
+        if not signals.requested():
+            system.finish()
     finally:
         system.close()
     t_end = time.perf_counter()
@@ -79,8 +86,8 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
     if gt_poses is not None:
         summary.update(accuracy(traj, gt_poses, fps, metric))
         ev = summary["evaluation"]
-    if out_dir:
-        os.makedirs(out_dir, exist_ok=True)
+    if out is not None:
+        out_dir = out.begin()
         est = np.array([T[:3, 3] for _, _, T in traj]).reshape(-1, 3)
         kxyz = np.array([T[:3, 3] for _, _, T in kfs]).reshape(-1, 3)
         gt_xyz = None
@@ -93,11 +100,14 @@ def run_slam(source: str, calib: str, out_dir: Optional[str] = "out/slam",
             gt_xyz = gt_poses[: n, :3, 3]
             errors = (np.array(idx), np.linalg.norm(est[: len(idx)] - gt_poses[idx, :3, 3],
                                                     axis=1))
-        atomic_write(os.path.join(out_dir, "trajectory_tum.txt"), tum_text(traj))
-        atomic_write(os.path.join(out_dir, "keyframes_tum.txt"), tum_text(kfs))
-        atomic_write(os.path.join(out_dir, "map_points.ply"), ply_text(pts))
-        plot_top_view(os.path.join(out_dir, "trajectory.png"), est, gt_xyz, kxyz,
-                      errors=errors)
+        try:
+            atomic_write(os.path.join(out_dir, "trajectory_tum.txt"), tum_text(traj))
+            atomic_write(os.path.join(out_dir, "keyframes_tum.txt"), tum_text(kfs))
+            atomic_write(os.path.join(out_dir, "map_points.ply"), ply_text(pts))
+            plot_top_view(os.path.join(out_dir, "trajectory.png"), est, gt_xyz, kxyz,
+                          errors=errors)
+        finally:
+            out.end()
     if keep_system:
         summary["system"] = system
     return summary

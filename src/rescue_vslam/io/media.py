@@ -24,6 +24,21 @@ COLOURS = ("bgr", "grey")
 FOLDER_FPS = 10.0     # an image folder has no frame rate of its own
 DEVICE_FPS = 30.0     # a device that does not report one
 VIDEO_FPS = 10.0      # a video file whose container claims none (or nonsense)
+FFMPEG_LOGLEVEL = "-8"  # AV_LOG_QUIET: our own one-line errors say what is wrong
+
+
+def quiet_ffmpeg() -> None:
+    """FFmpeg's own log lines off (unless the user set OPENCV_FFMPEG_LOGLEVEL): OpenCV reads the
+    variable at each open, so a bad file gives our one-line error alone (docs/experiments.md,
+    2026-12-16). Files are opened with the FFmpeg backend only (``open_video``): letting OpenCV
+    try each backend in turn logs a warning per backend (GStreamer's among them)."""
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", FFMPEG_LOGLEVEL)
+
+
+def open_video(path: str) -> "cv2.VideoCapture":
+    """A capture of a video file through FFmpeg alone, quietly (see quiet_ffmpeg)."""
+    quiet_ffmpeg()
+    return cv2.VideoCapture(path, cv2.CAP_FFMPEG)
 
 
 def check_readable_file(path: str, what: str) -> str:
@@ -194,7 +209,7 @@ class VideoSource(FrameSource):
     def __init__(self, path: str, max_frames: Optional[int] = None, colour: str = "bgr") -> None:
         super(VideoSource, self).__init__(path, max_frames, colour)
         check_readable_file(path, "video")
-        self.capture = cv2.VideoCapture(path)
+        self.capture = open_video(path)
         if not self.capture.isOpened():
             raise InputError("not a readable video: %s" % path)
         ok, first = self.capture.read()
@@ -223,7 +238,7 @@ class VideoSource(FrameSource):
         if self._first is not None:
             first, self._first = self._first, None
             return self.capture, first
-        self.capture = cv2.VideoCapture(self.path)
+        self.capture = open_video(self.path)
         ok, first = self.capture.read() if self.capture.isOpened() else (False, None)
         return self.capture, first if ok else None
 
