@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """rostest node (demo_csv.test): runs demo.launch (its own master, a 40-frame clip of the
-default video) to its end, and checks that it ends by itself and leaves the files of video mode:
+default video) to its end, and checks that it ends by itself and leaves the files of video mode
+in one run folder out_dir/<YYYYmmdd-HHMMSS>/ (out_dir/latest points at it):
 recommendations.csv exactly as docs/interfaces.md §4 says, annotated.mp4 with one frame per recorded frame,
 and the five reference folders with their four PNGs."""
 
@@ -58,7 +59,7 @@ class DemoCsvTest(unittest.TestCase):
         self.assertGreater(recorded, 0)
 
     def test_2_csv_satisfies_design(self):
-        path = os.path.join(self.out, "recommendations.csv")
+        path = os.path.join(self.out, "latest", "recommendations.csv")
         with open(path, newline="") as handle:
             text = handle.read()
         lines = text.splitlines()
@@ -97,7 +98,13 @@ class DemoCsvTest(unittest.TestCase):
 
     def test_3_video_and_reference_frames(self):
         recorded, _ = self.recorded()
-        capture = cv2.VideoCapture(os.path.join(self.out, "annotated.mp4"))
+        # one run folder <YYYYmmdd-HHMMSS>, named by the recorder's summary; latest points at it
+        self.assertEqual(sorted(os.listdir(self.out)), ["latest", os.readlink(
+            os.path.join(self.out, "latest"))])
+        self.assertRegex(os.readlink(os.path.join(self.out, "latest")), r"^\d{8}-\d{6}(-\d+)?$")
+        self.assertIn(os.path.realpath(os.path.join(self.out, "latest")), self.output)
+        self.assertFalse(os.path.exists(os.path.join(self.out, "latest", "annotated.mkv")))
+        capture = cv2.VideoCapture(os.path.join(self.out, "latest", "annotated.mp4"))
         self.assertTrue(capture.isOpened())
         count = 0
         while True:
@@ -109,13 +116,13 @@ class DemoCsvTest(unittest.TestCase):
             count += 1
         capture.release()
         self.assertEqual(count, recorded)
-        folders = sorted(os.listdir(os.path.join(self.out, "reference")))
+        folders = sorted(os.listdir(os.path.join(self.out, "latest", "reference")))
         planned = reference_indices(FRAMES)
         self.assertEqual(len(folders), len(planned), folders)
         for name, want in zip(folders, planned):
             self.assertRegex(name, r"^frame_\d{6}$")
             self.assertGreaterEqual(int(name[6:]), want)   # that frame, or the next recorded
-            self.assertEqual(set(os.listdir(os.path.join(self.out, "reference", name))), PNGS)
+            self.assertEqual(set(os.listdir(os.path.join(self.out, "latest", "reference", name))), PNGS)
 
 
 if __name__ == "__main__":

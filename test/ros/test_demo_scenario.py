@@ -72,9 +72,9 @@ class DemoScenarioTest(unittest.TestCase):
         recorded, seen = int(found.group(1)), int(found.group(2))
         self.assertEqual(seen, FRAMES)
         self.assertGreater(recorded, 0)
-        with open(os.path.join(self.out, "recommendations.csv")) as handle:
+        with open(os.path.join(self.out, "latest", "recommendations.csv")) as handle:
             self.assertTrue(handle.readline().startswith("frame,rank,sector,"))
-        capture = cv2.VideoCapture(os.path.join(self.out, "annotated.mp4"))
+        capture = cv2.VideoCapture(os.path.join(self.out, "latest", "annotated.mp4"))
         count = 0
         while True:
             ok, frame = capture.read()
@@ -85,7 +85,7 @@ class DemoScenarioTest(unittest.TestCase):
             count += 1
         capture.release()
         self.assertEqual(count, recorded)
-        self.assertEqual(len(os.listdir(os.path.join(self.out, "reference"))),
+        self.assertEqual(len(os.listdir(os.path.join(self.out, "latest", "reference"))),
                          len(reference_indices(FRAMES)))
 
 

@@ -196,7 +196,7 @@ class SurvivorsTest(unittest.TestCase):
     def test_5_recorder_writes_survivors_and_trajectory(self):
         last = self.survivors.last()
         self.assertIsNotNone(last)
-        with open(os.path.join(self.out, "survivors.csv"), newline="") as handle:
+        with open(os.path.join(self.out, "latest", "survivors.csv"), newline="") as handle:
             text = handle.read()
         self.assertEqual(text.splitlines()[0], HEADER)
         rows = list(csv.DictReader(text.splitlines()))
@@ -211,7 +211,7 @@ class SurvivorsTest(unittest.TestCase):
             self.assertEqual(first, self.frame_of[s.first_seen.to_nsec()] - FIRST)
             self.assertTrue(first <= last_frame < FRAMES - FIRST)
         path = self.paths.last()
-        rows = np.loadtxt(os.path.join(self.out, "trajectory_tum.txt"), ndmin=2)
+        rows = np.loadtxt(os.path.join(self.out, "latest", "trajectory_tum.txt"), ndmin=2)
         self.assertEqual(rows.shape, (len(path.poses), 8))
         self.assertTrue(np.all(np.diff(rows[:, 0]) > 0))
         # timestamp = frame index / fps; positions in the first camera's axes

@@ -184,6 +184,49 @@ def as_output_dir(out_dir) -> "OutputDir":
     return out_dir if isinstance(out_dir, OutputDir) else OutputDir(out_dir, overwrite=True)
 
 
+RUN_FOLDER_FORMAT = "%Y%m%d-%H%M%S"
+LATEST = "latest"
+
+
+def new_run_folder(out_dir: str, now: Optional[float] = None) -> str:
+    """A new folder ``<out_dir>/<YYYYmmdd-HHMMSS>/`` (local time; ``-1``, ``-2`` … appended when
+    that exists), made exclusively, so that a run never writes into an earlier run's folder."""
+    ensure_dir(out_dir)
+    stamp = time.strftime(RUN_FOLDER_FORMAT, time.localtime(time.time() if now is None else now))
+    for attempt in range(1000):
+        path = os.path.join(out_dir, stamp if attempt == 0 else "%s-%d" % (stamp, attempt))
+        try:
+            os.mkdir(path)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise InputError("cannot create run folder %s (%s)" % (path, exc.strerror or exc))
+        _fsync_folder(out_dir)
+        return path
+    raise InputError("no free run folder name for %s in %s" % (stamp, out_dir))
+
+
+def point_latest(out_dir: str, run_folder: str) -> Optional[str]:
+    """``<out_dir>/latest`` -> the run folder (a relative symlink, replaced atomically); None,
+    or why not (a file system without symlinks: the run folder is printed anyway)."""
+    link = os.path.join(out_dir, LATEST)
+    tmp = os.path.join(out_dir, ".%s.%d" % (LATEST, os.getpid()))
+    try:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        os.symlink(os.path.basename(os.path.normpath(run_folder)), tmp)
+        os.replace(tmp, link)
+        _fsync_folder(out_dir)
+        return None
+    except OSError as exc:
+        if os.path.lexists(tmp):
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        return str(exc.strerror or exc)
+
+
 def _csv_frames(path: str) -> str:
     try:
         with open(path, "rb") as handle:
