@@ -223,6 +223,8 @@ def add_mission_parser(subparsers) -> None:
     p.add_argument("--gt", default=None, metavar="POSES", help="KITTI poses.txt: print the ATE")
     p.add_argument("--no-mask-people", action="store_true",
                    help="SLAM uses keypoints inside person boxes too")
+    from rescue_vslam.app.slam_cli import add_progress
+    add_progress(p)
 
 
 def run_mission_command(args) -> int:
@@ -232,6 +234,6 @@ def run_mission_command(args) -> int:
     overrides = {"mask_people": False} if args.no_mask_people else None
     summary = run_mission(args.source, args.calib, out, args.camera_height, args.mask,
                           args.max_frames, args.model, args.config, args.slam_config,
-                          overrides, args.gt)
+                          overrides, args.gt, progress=args.progress)
     print(summary_line(summary), flush=True)
     return interrupted_status("%d frame(s)" % summary["frames"])

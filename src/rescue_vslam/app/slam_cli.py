@@ -27,6 +27,12 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def add_progress(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="always show the progress bar (default: when stderr is a terminal)")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+
+
 def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "slam", help="monocular ORB SLAM on an image folder or a video",
@@ -49,6 +55,7 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--camera-height", type=_positive_float, default=None, metavar="M",
                    help="camera height above the floor in metres: makes the outputs metric")
     p.add_argument("--no-loop-closure", action="store_true", help="disable loop closing")
+    add_progress(p)
     p.add_argument("--sync", action="store_true",
                    help="local mapping in the tracking thread (deterministic, slower)")
     p.set_defaults(func=run_slam_command)
@@ -67,7 +74,8 @@ def run_slam_command(args: argparse.Namespace) -> int:
     if getattr(args, "camera_height", None) is not None:
         overrides["camera_height_m"] = args.camera_height
     summary = run_slam(args.source, args.calib, out_dir=out, max_frames=args.max_frames,
-                       fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None)
+                       fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None,
+                       progress=getattr(args, "progress", False))
     print(summary_line(summary), flush=True)
     return interrupted_status("%d frame(s)" % summary["frames"])
 

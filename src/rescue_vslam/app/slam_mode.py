@@ -5,6 +5,7 @@ atomically at the end. The output folder is checked before the run; a stop signa
 done (without the final bundle adjustment)."""
 
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, Dict, Iterator, Mapping, Optional, Tuple
@@ -30,9 +31,10 @@ def run_slam(source: str, calib: str, out_dir="out/slam",
              max_frames: Optional[int] = None, fps: Optional[float] = None,
              gt: Optional[str] = None, config: Optional[str] = None,
              overrides: Optional[Mapping[str, Any]] = None, seed: int = 0,
-             keep_system: bool = False) -> Dict[str, Any]:
+             keep_system: bool = False, progress: Optional[bool] = False) -> Dict[str, Any]:
     """Run SLAM on ``source``; returns a summary dict (and writes the files when ``out_dir``:
-    a folder, whose outputs are replaced, or the CLI's OutputDir, checked)."""
+    a folder, whose outputs are replaced, or the CLI's OutputDir, checked). ``progress``: a
+    progress bar on stderr (None: when stderr is a terminal)."""
     out = as_output_dir(out_dir) if out_dir else None
     params = load_params(config, overrides)
     camera = load_calibration(calib)
@@ -47,6 +49,10 @@ def run_slam(source: str, calib: str, out_dir="out/slam",
     system = SlamSystem(camera, params, vocab, seed)
     t_start = time.perf_counter()
     n = 0
+    from tqdm import tqdm
+    bar = tqdm(total=frames.expected_count or None, unit="frame", desc="slam",
+               disable=not (sys.stderr.isatty() if progress is None else progress),
+               dynamic_ncols=True)
     try:
         with signals.graceful():
             for frame in prefetched_frames(system, frames.frames(), fps):
@@ -54,10 +60,13 @@ def run_slam(source: str, calib: str, out_dir="out/slam",
                     break
                 system.process_frame(frame)
                 n += 1
+                bar.update(1)
+        bar.close()
         t_loop = time.perf_counter()
         if not signals.requested():
             system.finish()
     finally:
+        bar.close()
         system.close()
     t_end = time.perf_counter()
     # metric outputs (docs/interfaces.md §6): the final map's ground plane and camera_height_m

@@ -138,7 +138,7 @@ class OutputDir:
         try:
             _probe_writable(path)
         except OSError as exc:
-            raise InputError("output folder not writable: %s (%s)"
+            raise InputError("cannot write in output folder %s (%s)"
                              % (path, exc.strerror or exc))
         found = run_outputs(path)
         if found and not overwrite:
