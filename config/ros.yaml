@@ -87,7 +87,9 @@ planner_node:
   buff_size: 16777216       # an integer >= 1
 
 recorder_node:
-  # Output folder (created): annotated.mp4, recommendations.csv, reference/
+  # Each run writes into a new out_dir/<YYYYmmdd-HHMMSS>/; out_dir/latest -> it. The run folder
+  # holds annotated.mp4 (annotated.mkv while recording), recommendations.csv, reference/,
+  # survivors.csv, trajectory_tum.txt.
   out_dir: out/ros          # a non-empty string
   # Video fps; 0 = the camera's (param camera/fps set by camera_node), else 10
   fps: 0.0                  # a number >= 0

@@ -99,8 +99,8 @@ class DemoCsvTest(unittest.TestCase):
     def test_3_video_and_reference_frames(self):
         recorded, _ = self.recorded()
         # one run folder <YYYYmmdd-HHMMSS>, named by the recorder's summary; latest points at it
-        self.assertEqual(sorted(os.listdir(self.out)), ["latest", os.readlink(
-            os.path.join(self.out, "latest"))])
+        self.assertEqual(sorted(os.listdir(self.out)), sorted(["latest", os.readlink(
+            os.path.join(self.out, "latest"))]))
         self.assertRegex(os.readlink(os.path.join(self.out, "latest")), r"^\d{8}-\d{6}(-\d+)?$")
         self.assertIn(os.path.realpath(os.path.join(self.out, "latest")), self.output)
         self.assertFalse(os.path.exists(os.path.join(self.out, "latest", "annotated.mkv")))

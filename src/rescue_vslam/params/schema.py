@@ -306,8 +306,10 @@ class RecorderNodeParams(Section):
     """recorder_node's private params (config/ros.yaml's recorder_node)."""
 
     out_dir: str = key(
-        "out/ros", "Output folder (created): annotated.mp4, recommendations.csv, reference/",
-        nonempty=True)
+        "out/ros", "Each run writes into a new out_dir/<YYYYmmdd-HHMMSS>/; out_dir/latest -> it",
+        nonempty=True,
+        note="The run folder holds annotated.mp4 (annotated.mkv while recording), "
+             "recommendations.csv, reference/, survivors.csv, trajectory_tum.txt.")
     fps: float = key(
         0.0, "Video fps; 0 = the camera's (param camera/fps set by camera_node), else 10", lo=0)
     frame_count: int = key(
