@@ -432,3 +432,41 @@ def test_a_bad_video_prints_exactly_one_line(tmp_path, vtest_path, name, content
         assert code == 2
         one_error_line(err, str(path))
         assert not (tmp_path / "out").exists()
+
+
+def test_mission_writes_every_file_for_the_frames_done_on_sigterm(tmp_path):
+    scenario = os.path.join(ROOT, ".cache", "scenario")
+    if not os.path.isfile(os.path.join(scenario, "scenario.json")):
+        pytest.skip("no rescue scenario (./rescue setup makes it)")
+    out = tmp_path / "out"
+    proc = cli("mission", os.path.join(scenario, "images"), "--calib",
+               os.path.join(scenario, "calib.txt"), "--out", out, "--max-frames", "200",
+               "--no-progress")
+    assert wait_csv_frames(str(out / "recommendations.csv"), 8, proc), proc.communicate()
+    proc.send_signal(signal.SIGTERM)
+    stdout, err = proc.communicate(timeout=180)
+    assert proc.returncode == 143, err
+    frames = int(re.search(r"frames=(\d+)", stdout).group(1))
+    assert 8 <= frames < 200
+    assert err.strip().splitlines()[-1] == (
+        "interrupted (SIGTERM): the outputs in %s cover the %d frame(s) done" % (out, frames))
+    assert {"trajectory_tum.txt", "keyframes_tum.txt", "map_points.ply", "survivors.csv",
+            "recommendations.csv", "annotated.mp4", "mission_map.png"} <= set(os.listdir(str(out)))
+    assert video_frames(str(out / "annotated.mp4"))[0] == frames
+    _, header, _ = read_csv(str(out / "survivors.csv"))
+    assert header[0] == "id"
+
+
+def test_whole_files_are_fsynced_before_their_rename(tmp_path, monkeypatch):
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(outputs.os, "fsync", lambda fd: (events.append("fsync"), real_fsync(fd)))
+    monkeypatch.setattr(outputs.os, "replace",
+                        lambda a, b: (events.append("rename"), real_replace(a, b)))
+    target = str(tmp_path / "trajectory_tum.txt")
+    outputs.atomic_write_bytes(target, b"0.0 0 0 0 0 0 0 1\n")
+    # the file's data, then the rename, then the folder's entry
+    assert events == ["fsync", "rename", "fsync"]
+    with open(target, "rb") as handle:
+        assert handle.read() == b"0.0 0 0 0 0 0 0 1\n"
+    assert os.listdir(str(tmp_path)) == ["trajectory_tum.txt"]
