@@ -334,6 +334,9 @@ def test_each_mode_refuses_a_folder_with_outputs_unless_overwrite(tmp_path, asse
         one_error_line(err, "output folder %s already holds" % out, "recommendations.csv",
                        "--overwrite")
     assert (out / "recommendations.csv").read_text() == "frame,rank\n0,1\n"
+    # a source that is an output of DIR is never moved aside by --overwrite
+    with pytest.raises(InputError, match="is an output of folder"):
+        OutputDir(str(out), overwrite=True, inputs=[str(out / "recommendations.csv")])
     # an empty folder or a folder of other files is fine
     OutputDir(str(tmp_path / "new"))
     assert not (tmp_path / "new").exists()       # (checked without leaving a folder behind)
