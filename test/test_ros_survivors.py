@@ -243,3 +243,33 @@ def test_a_whole_trajectory_replaces_the_poses():
     (got,) = p.replace_poses([(k * 100 * MS, at(2 * k)) for k in range(5)])
     assert got.item == "b" and got.exact and np.allclose(got.pose, at(8))
     assert np.allclose(p.pose_at(300 * MS), at(6))
+
+
+def test_path_history_keeps_what_falls_off_a_bounded_path():
+    """slam_node publishes only its latest ``path_length`` poses; the recorder's trajectory
+    must still hold every pose, each once and in order, and the newest message's version of
+    the poses it still carries (those BA may have moved)."""
+    import rospy
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+    from rescue_vslam_ros.survivors import PathHistory
+
+    def path(first, last, x):
+        msg = Path()
+        for k in range(first, last + 1):
+            pose = PoseStamped()
+            pose.header.stamp = rospy.Time(k)
+            pose.pose.position.x = x
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        return msg
+
+    history = PathHistory()
+    bound = 5
+    for n in range(1, 23):   # frame n arrives: the path is frames max(0, n-bound+1) .. n
+        history.add(path(max(0, n - bound + 1), n, float(n)))
+    poses = history.poses()
+    stamps = [p.header.stamp.secs for p in poses]
+    assert stamps == list(range(0, 23))
+    assert all(p.pose.position.x == 22.0 for p in poses[-bound:])   # the latest message's
+    assert poses[0].pose.position.x == 4.0    # frame 0 last seen in the 4th message

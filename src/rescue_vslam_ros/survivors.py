@@ -138,12 +138,39 @@ def survivor_rows(msg: SurvivorArray, frame_index: Callable[[Any], int]) -> List
     return out
 
 
+class PathHistory:
+    """The whole trajectory from a bounded ``slam/path`` (slam_node keeps its latest
+    ``path_length`` poses): the poses that fall off the front of one message for the next are
+    kept here, as they were last published, so a long run's trajectory file loses nothing."""
+
+    def __init__(self) -> None:
+        self.older = []          # type: List[Any]  # PoseStamped no longer in the latest path
+        self.latest = None       # type: Any
+
+    def add(self, msg) -> None:
+        prev = self.latest
+        self.latest = msg
+        if prev is None or not prev.poses or not msg.poses:
+            return
+        first = msg.poses[0].header.stamp.to_nsec()
+        after = self.older[-1].header.stamp.to_nsec() if self.older else -1
+        for pose in prev.poses:
+            stamp = pose.header.stamp.to_nsec()
+            if stamp >= first:
+                break
+            if stamp > after:
+                self.older.append(pose)
+
+    def poses(self) -> List[Any]:
+        return list(self.older) + (list(self.latest.poses) if self.latest is not None else [])
+
+
 def trajectory_rows(path, frame_index: Callable[[Any], int], fps: float
                     ) -> List[Tuple[int, float, np.ndarray]]:
     """(frame index, timestamp = index / fps, camera-to-world 4x4 in the SLAM world's axes) of
     each pose of a nav_msgs/Path in ``map`` (as ``tum_text`` takes them)."""
     out = []
-    for pose in path.poses:
+    for pose in (path.poses() if isinstance(path, PathHistory) else path.poses):
         T = frames.pose_from_map(pose_matrix(pose.pose))
         index = frame_index(pose.header.stamp)
         out.append((index, index / float(fps), T))

@@ -27,6 +27,12 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def add_progress(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="always show the progress bar (default: when stderr is a terminal)")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+
+
 def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "slam", help="monocular ORB SLAM on an image folder or a video",
@@ -37,6 +43,8 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--calib", required=True,
                    help="KITTI calib.txt (P0 line) or ROS camera_info YAML")
     p.add_argument("--out", default="out/slam", help="output folder (default: out/slam)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the outputs of an earlier run in --out (else that is refused)")
     p.add_argument("--max-frames", type=_positive_int, default=None, metavar="N")
     p.add_argument("--fps", type=_positive_float, default=None, metavar="F",
                    help="frame rate for timestamps (default: 10 for folders, the video's)")
@@ -47,6 +55,7 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--camera-height", type=_positive_float, default=None, metavar="M",
                    help="camera height above the floor in metres: makes the outputs metric")
     p.add_argument("--no-loop-closure", action="store_true", help="disable loop closing")
+    add_progress(p)
     p.add_argument("--sync", action="store_true",
                    help="local mapping in the tracking thread (deterministic, slower)")
     p.set_defaults(func=run_slam_command)
@@ -54,7 +63,9 @@ def add_slam_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_slam_command(args: argparse.Namespace) -> int:
+    from rescue_vslam.app.cli import interrupted_status, output_dir
     from rescue_vslam.app.slam_mode import run_slam, summary_line
+    out = output_dir(args, "out/slam", [args.source, args.calib, args.gt, args.config])
     overrides = {}  # type: Dict[str, Any]
     if getattr(args, "no_loop_closure", False):
         overrides["loop_closure"] = False
@@ -62,10 +73,11 @@ def run_slam_command(args: argparse.Namespace) -> int:
         overrides["threaded"] = False
     if getattr(args, "camera_height", None) is not None:
         overrides["camera_height_m"] = args.camera_height
-    summary = run_slam(args.source, args.calib, out_dir=args.out, max_frames=args.max_frames,
-                       fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None)
+    summary = run_slam(args.source, args.calib, out_dir=out, max_frames=args.max_frames,
+                       fps=args.fps, gt=args.gt, config=args.config, overrides=overrides or None,
+                       progress=getattr(args, "progress", False))
     print(summary_line(summary), flush=True)
-    return 0
+    return interrupted_status("%d frame(s)" % summary["frames"])
 
 
 def main(argv=None) -> int:
