@@ -136,15 +136,17 @@ def test_background_ba_solves_while_the_caller_goes_on_and_applies_when_collecte
         bg.close()
 
 
-def test_background_ba_error_reaches_the_caller():
+def test_background_ba_error_is_dropped_not_raised():
+    """A failed BA job costs its keyframe that round's optimisation, not the map: collect()
+    gives nothing for it (test_background_ba.py checks it is reported once and the next jobs
+    are applied)."""
     def solve(job):
         raise ValueError("optimiser failed")
 
     bg = BackgroundBa()
     try:
         bg.submit("job", solve)
-        with pytest.raises(ValueError, match="optimiser failed"):
-            bg.collect()
+        assert bg.collect() is None
     finally:
         bg.close()
 
