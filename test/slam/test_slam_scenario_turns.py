@@ -21,10 +21,11 @@ def turn_scenario(tmp_path_factory):
     return out
 
 
-def _run(folder, **overrides):
+def _run(folder, keep_system=False, **overrides):
     overrides.setdefault("threaded", False)
     return run_slam(os.path.join(folder, "images"), os.path.join(folder, "calib.txt"), None,
-                    gt=os.path.join(folder, "poses.txt"), overrides=overrides)
+                    gt=os.path.join(folder, "poses.txt"), overrides=overrides,
+                    keep_system=keep_system)
 
 
 def test_a_turn_on_the_spot_keeps_a_pose_for_every_frame(turn_scenario):
@@ -35,3 +36,26 @@ def test_a_turn_on_the_spot_keeps_a_pose_for_every_frame(turn_scenario):
     summary = _run(turn_scenario, new_map_when_lost=True)
     assert summary["pose_ratio"] >= 0.9, summary["states"]
     assert summary["ate"] <= 0.3
+
+
+def test_a_new_map_is_handed_out_in_the_first_maps_frame(turn_scenario):
+    """Everything the system hands out while a chained map runs (the current pose, the
+    reference keyframe, every keyframe's pose, whose ids never repeat over the maps) is in the
+    first map's frame, as the trajectory is: survivors kept by keyframe id would otherwise
+    meet another map's keyframe of the same id, or jump by the maps' similarity."""
+    from rescue_vslam.scenario import load
+    sc = load(turn_scenario)
+    system = _run(turn_scenario, new_map_when_lost=True,
+                  camera_height_m=sc.info.camera_height_m, keep_system=True)["system"]
+    assert system.new_maps, "this scenario's turn was meant to need a new map"
+    kf_ids = [i for seg in system.segments for i in seg["keyframe_poses"]] + \
+        list(system.map.keyframes)
+    assert len(kf_ids) == len(set(kf_ids))
+    by_id = system.keyframe_poses()
+    assert set(by_id) == set(kf_ids)
+    handed = list(by_id.values())
+    for _, _, T in system.keyframe_trajectory():
+        assert min(np.abs(T - H).max() for H in handed) < 1e-9
+    ref = system.reference_keyframe()
+    if ref is not None:
+        assert np.allclose(ref[1], by_id[ref[0]])

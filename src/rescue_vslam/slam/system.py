@@ -54,6 +54,9 @@ class SlamStatus(NamedTuple):
     bundle_adjustments: int         # local BA results put into this map
 
 
+JOIN_KEYFRAMES = 12  # keyframes each side of a new map's start whose floor sets its scale
+
+
 class SlamSystem:
     def __init__(self, camera: PinholeCamera, params, vocabulary: Optional[Vocabulary] = None,
                  seed: int = 0, ba_worker: Optional[BaWorker] = None) -> None:
@@ -101,7 +104,12 @@ class SlamSystem:
     def _new_map(self) -> None:
         """An empty map and everything that works on it (at start and at a reset)."""
         p, camera = self.p, self.camera
+        # keyframe ids stay unique over the maps of a run (a reset or a new map goes on
+        # counting): whatever is kept by keyframe id (survivors) never meets another map's
+        first_id = self.map.next_kf_id if getattr(self, "map", None) is not None else 0
         self.map = Map(scale_factor=p.orb_scale_factor, n_levels=p.orb_levels)
+        self.map.next_kf_id = first_id
+        self._frames_cache = None  # type: Optional[tuple]
         self.database = KeyframeDatabase(self.vocabulary)
         self.initialiser = Initialiser(camera, p)
         self.tracker = Tracker(camera, self.map, p, self.timers)
@@ -226,7 +234,9 @@ class SlamSystem:
         if self.state != TrackingState.INITIALISING:
             self.tracker.update_motion(frame)
         self.states.append(self.state.value)
-        return inv_T(frame.T_cw) if ok and frame.T_cw is not None else None
+        if not ok or frame.T_cw is None:
+            return None
+        return self._in_first_map(inv_T(frame.T_cw))
 
     def _record(self, frame: Frame) -> None:
         ref = self.tracker.reference or self.last_kf
@@ -336,9 +346,13 @@ class SlamSystem:
              system.mapper, system.loop_closer, system.state, system.last_kf, system.frames,
              system._frame_matches, system.init_frame, system._version) = state
 
+        points = self.map.alive_positions().copy()
+        kf_poses = self._local_keyframe_poses()
         self.segments.append({
             "trajectory": self._local_trajectory(), "keyframes": self._local_keyframes(),
-            "points": self.map.alive_positions().copy(), "loops": len(self.map.loops),
+            "points": points, "loops": len(self.map.loops), "keyframe_poses": kf_poses,
+            "floor": _floor_near_join(points, [kf_poses[k] for k in sorted(kf_poses)], self.p,
+                                      last=True),
             "anchor": T_wc_anchor, "last_tracked": self.last_tracked, "resume": resume})
 
     def _initialise(self, frame: Frame) -> bool:
@@ -517,21 +531,51 @@ class SlamSystem:
     def _map_frames(self) -> List[Tuple[float, np.ndarray, np.ndarray]]:
         """Each map's similarity into the first map's frame, oldest first: (scale, rotation,
         translation) taking a point x of that map to scale · R x + t. A new map starts at the
-        pose its first camera had in the map before it; its scale, which a monocular map
-        cannot carry over a turn on the spot (no view in common), is taken from the camera's
-        speed: the map's typical step (the 90th percentile of its steps between consecutive
-        frames, i.e. cruising) made equal to the map before it's."""
+        pose its first camera had in the map before it. Its scale, which a monocular map
+        cannot carry over a turn on the spot (no view in common), comes from the floor where
+        ``camera_height_m`` is set and both maps have one near the join (the camera stands as
+        high above each map's floor), else from the camera's speed: the map's typical step (the 90th
+        percentile of its steps between consecutive frames, i.e. cruising) made equal to the
+        map before it's. Cached until the current map gains a keyframe or is corrected."""
         if not self.segments:
             return [(1.0, np.eye(3), np.zeros(3))]
+        key = (len(self.segments), len(self.map.keyframes), self.map.correction_version)
+        if self._frames_cache is not None and self._frames_cache[0] == key:
+            return self._frames_cache[1]
         trajs = [seg["trajectory"] for seg in self.segments] + [self._local_trajectory()]
         speeds = [_cruise_step(tr) for tr in trajs]
+        with self.map.lock:
+            now = self._local_keyframe_poses()
+            floor_now = _floor_near_join(self.map.alive_positions(),
+                                         [now[k] for k in sorted(now)], self.p, last=False)
+        floors = [seg["floor"] for seg in self.segments] + [floor_now]
         out = [(1.0, np.eye(3), np.zeros(3))]
         for k in range(1, len(trajs)):
             s0, R0, t0 = out[-1]
             A = self.segments[k - 1]["anchor"]
-            ratio = speeds[k - 1] / speeds[k] if speeds[k] > 0 and speeds[k - 1] > 0 else 1.0
-            out.append((s0 * ratio, R0 @ A[:3, :3], s0 * (R0 @ A[:3, 3]) + t0))
+            R = R0 @ A[:3, :3]
+            if floors[k] is not None and floors[k - 1] is not None:
+                # (making the two floors parallel as well was tried and made the join's
+                # rotation worse: docs/experiments.md, 2026-12-16)
+                ratio = floors[k - 1][0] / floors[k][0]
+            elif speeds[k] > 0 and speeds[k - 1] > 0:
+                ratio = speeds[k - 1] / speeds[k]
+            else:
+                ratio = 1.0
+            out.append((s0 * ratio, R, s0 * (R0 @ A[:3, 3]) + t0))
+        self._frames_cache = (key, out)
         return out
+
+    def _in_first_map(self, T_wc: np.ndarray, k: Optional[int] = None) -> np.ndarray:
+        """A camera-to-world pose of map ``k`` (default: the current one) in the first map's
+        frame, where every pose this system hands out lives."""
+        if not self.segments:
+            return T_wc
+        s, R, t = self._map_frames()[len(self.segments) if k is None else k]
+        G = np.eye(4)
+        G[:3, :3] = R @ T_wc[:3, :3]
+        G[:3, 3] = s * (R @ T_wc[:3, 3]) + t
+        return G
 
     def _chained(self, parts) -> List[Tuple[int, float, np.ndarray]]:
         """``parts`` (one list of (index, timestamp, camera-to-world) per map, oldest first)
@@ -586,13 +630,27 @@ class SlamSystem:
             ref = self.tracker.reference or self.last_kf
             if ref is None:
                 return None
-            return ref.id, inv_T(self.map.resolved_pose(ref.id))
+            T_wc = inv_T(self.map.resolved_pose(ref.id))
+        return ref.id, self._in_first_map(T_wc)
+
+    def _local_keyframe_poses(self) -> Dict[int, np.ndarray]:
+        with self.map.lock:
+            return {k: inv_T(self.map.resolved_pose(k)) for k in list(self.map.keyframes)}
 
     def keyframe_poses(self) -> Dict[int, np.ndarray]:
         """Every keyframe's id -> its camera-to-world pose now (keyframes culled since then
-        resolve to the pose they would have had)."""
-        with self.map.lock:
-            return {k: inv_T(self.map.resolved_pose(k)) for k in list(self.map.keyframes)}
+        resolve to the pose they would have had); with several maps, those of all of them
+        (their ids never repeat) in the first map's frame."""
+        current = self._local_keyframe_poses()
+        if not self.segments:
+            return current
+        out = {}  # type: Dict[int, np.ndarray]
+        for k, seg in enumerate(self.segments):
+            for i, T in seg["keyframe_poses"].items():
+                out[i] = self._in_first_map(T, k)
+        for i, T in current.items():
+            out[i] = self._in_first_map(T)
+        return out
 
     def map_points(self) -> np.ndarray:
         with self.map.lock:
@@ -622,6 +680,29 @@ class SlamSystem:
         """The state after each frame processed, in order ("INITIALISING", "TRACKING",
         "LOST")."""
         return list(self.states)
+
+
+def _floor_near_join(points: np.ndarray, poses_wc, params, last: bool
+                     ) -> Optional[Tuple[float, np.ndarray]]:
+    """The floor where two maps meet, in the map's units: under the last keyframes of the map
+    that was lost (``last``) or the first ones of the map that took over (the floor near the
+    turn, where the two must agree; the whole map's floor when there is none there), as (the
+    cameras' median height above it, its upward normal). None without ``camera_height_m`` or
+    without a floor."""
+    if not getattr(params, "camera_height_m", None) or len(poses_wc) < 2 or len(points) == 0:
+        return None
+    from rescue_vslam.survivors.ground import fit_ground_plane  # (no import cycle: numpy only)
+    near = poses_wc[-JOIN_KEYFRAMES:] if last else poses_wc[:JOIN_KEYFRAMES]
+    for poses in (near, poses_wc):
+        if len(poses) < 2:
+            continue
+        plane = fit_ground_plane(points, poses, rng=0)
+        if plane is None:
+            continue
+        h = float(np.median(plane.height(np.array([T[:3, 3] for T in poses]))))
+        if h > 0:
+            return h, np.asarray(plane.normal, dtype=np.float64)
+    return None
 
 
 def _cruise_step(trajectory: List[Tuple[int, float, np.ndarray]]) -> float:

@@ -90,20 +90,45 @@ class MetricView:
         camera_height_m = self.camera_height_m
         if not camera_height_m:
             return 1.0, False
-        poses = list(self.system.keyframe_poses().values())
+        by_id = self.system.keyframe_poses()
+        poses = [by_id[k] for k in sorted(by_id)]
         points = self.system.map_points()
-        plane = fit_ground_plane(points, poses, rng=0) if len(poses) >= 2 and len(points) else None
         during = self.keeper is not None and self.keeper.initialised
-        if plane is not None:
-            try:
-                return metric_scale(plane, np.array([T[:3, 3] for T in poses]),
-                                    camera_height_m), True
-            except ValueError:
-                pass
+        if len(poses) >= 2 and len(points):
+            scale = _whole_map_scale(points, poses, camera_height_m)
+            if scale is None:
+                scale = _windowed_scale(points, poses, camera_height_m)
+            if scale is not None:
+                return scale, True
         self._warn("no ground plane in the final map: %s" % (
             "outputs keep the scale kept during the run" if during
             else "outputs are in map units, not metres"))
         return self.scale, during
+
+
+def _whole_map_scale(points: np.ndarray, poses, camera_height_m: float) -> Optional[float]:
+    plane = fit_ground_plane(points, poses, rng=0)
+    if plane is None:
+        return None
+    try:
+        return metric_scale(plane, np.array([T[:3, 3] for T in poses]), camera_height_m)
+    except ValueError:
+        return None
+
+
+def _windowed_scale(points: np.ndarray, poses, camera_height_m: float) -> Optional[float]:
+    """Where the whole map has no one floor (several maps chained, a floor that bends with
+    drift), the median of the scales found under windows of RECENT_KEYFRAMES keyframes in
+    a row (half overlapping); None if no window has a floor."""
+    step = max(1, RECENT_KEYFRAMES // 2)
+    scales = []
+    for a in range(0, max(1, len(poses) - step), step):
+        window = poses[a:a + RECENT_KEYFRAMES]
+        if len(window) >= 2:
+            scale = _whole_map_scale(points, window, camera_height_m)
+            if scale is not None:
+                scales.append(scale)
+    return float(np.median(scales)) if scales else None
 
 
 __all__ = ["MetricView", "scaled_pose", "RECENT_KEYFRAMES"]
