@@ -29,7 +29,10 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
-  <exec_depend>cv_bridge</exec_depend>
+  <exec_depend>message_filters</exec_depend>
+  <!-- optional at run time (detections/vision; the nodes run without it): not in Debian 12,
+       where ./rescue setup builds ../shared/third_party/vision_msgs in the workspace -->
+  <exec_depend>vision_msgs</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

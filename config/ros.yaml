@@ -90,6 +90,11 @@ planner_node:
   grid_depth: 3.0           # a number > 0
   # TCP buffer of the planner/mask subscriber
   buff_size: 16777216       # an integer >= 1
+  # Detections planned: rescue (detections) or vision (detections/vision). vision =
+  # vision_msgs/Detection2DArray from any detector (detectnet, ultralytics_ros, a tracker); the
+  # image size comes from camera/camera_info (or the detections' source_img). min_conf and
+  # classes apply to it as to ours.
+  input: rescue             # a string of rescue or vision
 
 recorder_node:
   # Each run writes into a new out_dir/<YYYYmmdd-HHMMSS>/; out_dir/latest -> it. The run folder
@@ -129,3 +134,7 @@ survivor_node:
   marker_height: 1.7        # a number > 0
   # Its radius (map units)
   marker_radius: 0.25       # a number > 0
+  # Detections placed: rescue (detections) or vision (detections/vision). vision =
+  # vision_msgs/Detection2DArray from any detector, filtered by min_conf and classes (the image
+  # size from camera/camera_info or source_img).
+  input: rescue             # a string of rescue or vision

@@ -319,13 +319,19 @@ def test_image_unsupported_encoding(picture):
 
 # stamps -----------------------------------------------------------------------------------
 
+@pytest.fixture
+def ros_time():
+    """message_filters' synchroniser reads rospy's clock (wall time here, no node)."""
+    rospy.rostime.set_rostime_initialized(True)
+
+
 class Stamped(object):
     def __init__(self, secs, nsecs, name):
         self.header = header(secs, nsecs)
         self.name = name
 
 
-def test_stamp_matcher_pairs_by_stamp_in_any_order():
+def test_stamp_matcher_pairs_by_stamp_in_any_order(ros_time):
     seen = []
     matcher = stamps.StampMatcher(["image", "detections"], lambda *m: seen.append(m), size=5)
     assert stamps.stamp_key(header(1, 5)) == 1000000005
@@ -338,7 +344,7 @@ def test_stamp_matcher_pairs_by_stamp_in_any_order():
     assert [(a.name, b.name) for a, b in seen][1:] == [("i2", "d2")]
 
 
-def test_stamp_matcher_drops_older_and_bounds_queues():
+def test_stamp_matcher_drops_older_and_bounds_queues(ros_time):
     seen = []
     matcher = stamps.StampMatcher(["a", "b", "c"], lambda *m: seen.append(m), size=3)
     for key in (1, 2, 3):

@@ -1,6 +1,7 @@
 """Library results <-> rescue_vslam messages: detections, recommendations, and back from the
 planner's messages to the library's per-frame plan (what the recorder writes)."""
 
+import math
 from typing import List, Optional, Sequence
 
 import numpy as np
@@ -101,3 +102,66 @@ def frame_plan(detections: DetectionArray, recommendations: RecommendationArray,
     rows, cols = occ.shape
     return FramePlan(width, height, tuple(persons), occ, start,
                      grid_cell(start[0], start[1], width, height, rows, cols))
+
+
+# vision_msgs (rescue_vslam_ros.vision) ---------------------------------------------------
+
+def vision_array_msg(msg: DetectionArray, vision_msgs):
+    """vision_msgs/Detection2DArray of a DetectionArray (``vision_msgs``: the module
+    ``vision_msgs.msg``): header = the image's (the array's and each detection's), one
+    hypothesis per detection (id = COCO class id, score = confidence), the box as centre
+    (theta 0) and size in pixels; no source image."""
+    out = vision_msgs.Detection2DArray(header=msg.header)
+    for det in msg.detections:
+        one = vision_msgs.Detection2D(header=msg.header)
+        one.results.append(vision_msgs.ObjectHypothesisWithPose(
+            id=int(det.class_id), score=float(det.confidence)))
+        one.bbox.center.x = (det.x1 + det.x2) / 2.0
+        one.bbox.center.y = (det.y1 + det.y2) / 2.0
+        one.bbox.size_x = float(det.x2 - det.x1)
+        one.bbox.size_y = float(det.y2 - det.y1)
+        out.detections.append(one)
+    return out
+
+
+def vision_image_size(msg) -> Optional[tuple]:
+    """(width, height) of a Detection2DArray's source image, when one of its detections
+    carries it (most detectors leave source_img empty: then None)."""
+    for det in msg.detections:
+        img = det.source_img
+        if img.width > 0 and img.height > 0:
+            return int(img.width), int(img.height)
+    return None
+
+
+def detections_from_vision(msg, width: int, height: int, config) -> DetectionArray:
+    """A vision_msgs/Detection2DArray (any detector's) as our DetectionArray for frames of
+    width x height: each detection as its best hypothesis among ``config.classes``, kept when
+    that scores ``config.min_conf`` or more; box = the axis-aligned box around the (possibly
+    rotated) bbox; sector and navigation cell computed here (DESIGN §2); in descending
+    confidence, as the detector gives them; header = the message's."""
+    from rescue_vslam.detection.detector import make_detection
+    from rescue_vslam_ros.vision import box_corners, hypothesis_id_score
+    wanted = set(int(c) for c in config.classes)
+    kept = []
+    for det in msg.detections:
+        best = None
+        for hyp in det.results:
+            cls, score = hypothesis_id_score(hyp)
+            if cls in wanted and (best is None or score > best[1]):
+                best = (cls, score)
+        if best is None or not best[1] >= config.min_conf:
+            continue
+        box = det.bbox
+        x1, y1, x2, y2 = box_corners(box.center.x, box.center.y, box.size_x, box.size_y,
+                                     box.center.theta)
+        if not all(math.isfinite(v) for v in (x1, y1, x2, y2)):
+            continue
+        kept.append(make_detection(best[0], COCO_NAMES.get(best[0], str(best[0])), best[1],
+                                   x1, y1, x2, y2))
+    kept.sort(key=lambda d: -d.confidence)
+    return detection_array_msg(msg.header, width, height, kept, config)
+
+
+# the label of a class id that comes without a name (vision_msgs carries ids only)
+COCO_NAMES = {0: "person"}

@@ -330,6 +330,12 @@ class PlannerNodeParams(Section):
     grid_depth: float = key(3.0, "Metres from the camera to the grid's plane", lo=0,
                             lo_open=True)
     buff_size: int = key(16777216, "TCP buffer of the planner/mask subscriber", lo=1)
+    input: str = key(
+        "rescue", "Detections planned: rescue (detections) or vision (detections/vision)",
+        pattern="rescue|vision", pattern_doc="rescue or vision",
+        note="vision = vision_msgs/Detection2DArray from any detector (detectnet, "
+             "ultralytics_ros, a tracker); the image size comes from camera/camera_info (or "
+             "the detections' source_img). min_conf and classes apply to it as to ours.")
 
 
 @dataclass(frozen=True)
@@ -380,6 +386,11 @@ class SurvivorNodeParams(Section):
         1.7, "Height of a survivor's cylinder in survivors/markers (map units: metres when "
              "metric)", lo=0, lo_open=True)
     marker_radius: float = key(0.25, "Its radius (map units)", lo=0, lo_open=True)
+    input: str = key(
+        "rescue", "Detections placed: rescue (detections) or vision (detections/vision)",
+        pattern="rescue|vision", pattern_doc="rescue or vision",
+        note="vision = vision_msgs/Detection2DArray from any detector, filtered by min_conf "
+             "and classes (the image size from camera/camera_info or source_img).")
 
 
 KEYS = Config.keys()
