@@ -129,3 +129,8 @@ survivor_node:
   marker_height: 1.7        # a number > 0
   # Its radius (map units)
   marker_radius: 0.25       # a number > 0
+
+image_decompressor:
+  # Subscriber's TCP buffer: large, so a whole compressed image fits and stale ones drop (latest
+  # image only)
+  buff_size: 16777216       # an integer >= 1

@@ -3,13 +3,23 @@
      (-> recorder), with a static base_link -> camera transform, and rviz when asked.
      roslaunch rescue_vslam rescue.launch [device:=0] [camera_info:=my_camera.yaml]
          [model:=yolo11n.engine] [conf:=0.25] [mask:=obstacles.png] [rviz:=true]
+     Another driver's images or a bag instead of camera_node:
+     roslaunch rescue_vslam rescue.launch camera:=false image_topic:=/usb_cam/image_raw
+         camera_info_topic:=/usb_cam/camera_info [compressed:=true] [use_sim_time:=true]
      Push it into a namespace per robot with <group ns="robot1"> or ROS_NAMESPACE=robot1:
-     every topic name is relative. -->
+     every topic name is relative. Outputs: out_dir, relative to $ROS_HOME (~/.ros) by
+     default, where roslaunch runs the nodes. -->
 <launch>
+  <arg name="camera" default="true" doc="run camera_node (required: the launch ends with it); false = the images come from image_topic (another driver, rosbag play)"/>
+  <arg name="image_topic" default="camera/image_raw" doc="the images every node takes (sensor_msgs/Image; camera_node publishes there when it runs)"/>
+  <arg name="camera_info_topic" default="camera/camera_info" doc="their sensor_msgs/CameraInfo"/>
+  <arg name="compressed" default="false" doc="with camera:=false: take sensor_msgs/CompressedImage on image_topic/compressed (image_transport's compressed), decoded by image_decompressor"/>
+  <arg name="use_sim_time" default="false" doc="true: ROS time from /clock (rosbag play --clock)"/>
   <arg name="device" default="0" doc="V4L2 device index (/dev/videoN), or a video file / image folder"/>
   <arg name="camera_info" default="" doc="camera_info YAML of the camera (camera_calibration); SLAM needs it"/>
   <arg name="calibration" default="" doc="SLAM calibration file; empty = from camera/camera_info"/>
   <arg name="rate" default="0" doc="frames per second; 0 = the device's own"/>
+  <arg name="max_frames" default="0" doc="camera_node stops after this many frames (0 = all)"/>
   <arg name="width" default="0" doc="requested capture width (0 = driver default)"/>
   <arg name="height" default="0" doc="requested capture height (0 = driver default)"/>
   <arg name="model" default="" doc="YOLO model: .pt, OpenVINO folder, .onnx or TensorRT .engine; empty = the project's default"/>
@@ -27,17 +37,33 @@
   <arg name="slam" default="true"/>
   <arg name="detector" default="true" doc="false: run detector_node on another machine on the same master"/>
   <arg name="record" default="true"/>
-  <arg name="out_dir" default="$(find rescue_vslam)/out/robot" doc="where the recorder writes"/>
+  <arg name="out_dir" default="rescue_vslam/robot" doc="where the recorder writes a folder per run; relative = under $ROS_HOME (~/.ros)"/>
   <arg name="nice" default="10" doc="niceness of slam_node and recorder_node, so that the detector gets the CPU first (0 = equal)"/>
   <arg name="rviz" default="false"/>
 
-  <node pkg="rescue_vslam" type="camera_node" name="camera_node" required="true" output="screen">
+  <param if="$(arg use_sim_time)" name="/use_sim_time" value="true"/>
+
+  <!-- every node's camera/image_raw and camera/camera_info are the chosen topics (the
+       decoder's output with compressed:=true) -->
+  <arg name="decode" value="$(eval arg('compressed') and not arg('camera'))"/>
+  <arg name="images_in" value="$(eval 'camera/image_decoded' if arg('decode') else arg('image_topic'))"/>
+  <remap from="camera/image_raw" to="$(arg images_in)"/>
+  <remap from="camera/camera_info" to="$(arg camera_info_topic)"/>
+
+  <node if="$(arg decode)" pkg="rescue_vslam" type="image_decompressor" name="image_decompressor"
+        output="screen">
+    <remap from="in" to="$(arg image_topic)"/>
+    <remap from="out" to="camera/image_decoded"/>
+  </node>
+
+  <node if="$(arg camera)" pkg="rescue_vslam" type="camera_node" name="camera_node" required="true" output="screen">
     <param name="source" value="$(arg device)" type="str"/>
     <param name="camera_info" value="$(arg camera_info)"/>
     <param name="frame_id" value="$(arg frame_id)"/>
     <param name="rate" value="$(arg rate)" type="double"/>
     <param name="width" value="$(arg width)" type="int"/>
     <param name="height" value="$(arg height)" type="int"/>
+    <param name="max_frames" value="$(arg max_frames)" type="int"/>
     <!-- the static base_frame -> camera transform (tf2 static broadcaster in camera_node) -->
     <param name="base_frame" value="$(arg base_frame)"/>
     <rosparam param="mount" subst_value="true">$(arg mount)</rosparam>

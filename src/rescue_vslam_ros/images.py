@@ -1,9 +1,10 @@
-"""sensor_msgs/Image <-> numpy arrays (8-bit encodings; masks also 16-bit and float)."""
+"""sensor_msgs/Image <-> numpy arrays (8-bit encodings; masks also 16-bit and float), and
+sensor_msgs/CompressedImage (image_transport's ``compressed``: JPEG or PNG) -> Image."""
 
 from typing import Optional
 
 import numpy as np
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 
 _CHANNELS = {"bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4, "mono8": 1, "8UC1": 1, "8UC3": 3}
@@ -83,3 +84,55 @@ def mask_array(msg: Image) -> np.ndarray:
     pixels = np.ascontiguousarray(rows).view(dtype).astype(dtype.newbyteorder("="))
     return pixels.reshape(msg.height, msg.width, channels) if channels > 1 \
         else pixels.reshape(msg.height, msg.width)
+
+
+# image_transport's compressed formats: "jpeg", "png", or "<encoding>; jpeg compressed <enc>"
+# (compressed_image_transport); its compressedDepth plugin writes "... compressedDepth ..."
+_COMPRESSED_KINDS = ("jpeg", "jpg", "png")
+
+
+def decompressed_array(msg: CompressedImage) -> np.ndarray:
+    """A CompressedImage's pixels, decoded with OpenCV: H x W x 3 (BGR) for colour, H x W
+    for grey, uint8. ValueError naming the problem for a format other than JPEG/PNG (e.g.
+    compressedDepth), a 16-bit image, or data that does not decode."""
+    import cv2
+    fmt = (msg.format or "").strip().lower()
+    if "compresseddepth" in fmt or (fmt and not any(k in fmt for k in _COMPRESSED_KINDS)):
+        raise ValueError("unsupported compressed format %r (jpeg or png only)" % msg.format)
+    data = np.frombuffer(msg.data, dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if image is None:
+        raise ValueError("compressed image (format %r, %d bytes) does not decode"
+                         % (msg.format, data.size))
+    if image.dtype != np.uint8:
+        raise ValueError("compressed image is %s, 8-bit only" % image.dtype)
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    elif image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    return image
+
+
+def decompressed_msg(msg: CompressedImage) -> Image:
+    """The Image (bgr8 for colour, mono8 for grey) a CompressedImage holds, with its header
+    (stamp and frame_id kept, so pairing by stamp and tf still work)."""
+    return image_msg(decompressed_array(msg), msg.header)
+
+
+def compressed_msg(image: np.ndarray, header: Header, kind: str = "jpeg",
+                   quality: int = 90) -> CompressedImage:
+    """A CompressedImage as image_transport's compressed plugin sends it (``format`` "bgr8;
+    jpeg compressed bgr8" or "...; png compressed ..."), from a BGR or grey uint8 array."""
+    import cv2
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    encoding = "mono8" if image.ndim == 2 else "bgr8"
+    if kind == "jpeg":
+        ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    elif kind == "png":
+        ok, data = cv2.imencode(".png", image)
+    else:
+        raise ValueError("compressed kind %r: jpeg or png" % kind)
+    if not ok:
+        raise ValueError("OpenCV could not encode the image as %s" % kind)
+    return CompressedImage(header=header, format="%s; %s compressed %s" % (encoding, kind, encoding),
+                           data=data.tobytes())

@@ -309,6 +309,15 @@ class DetectorNodeParams(Section):
 
 
 @dataclass(frozen=True)
+class ImageDecompressorParams(Section):
+    """image_decompressor's private params (config/ros.yaml's image_decompressor)."""
+
+    buff_size: int = key(
+        16777216, "Subscriber's TCP buffer: large, so a whole compressed image fits and stale "
+                  "ones drop (latest image only)", lo=1)
+
+
+@dataclass(frozen=True)
 class PlannerNodeParams(Section):
     """planner_node's private params (config/ros.yaml's planner_node)."""
 
@@ -391,6 +400,7 @@ NODE_SECTIONS: Dict[str, Type[Section]] = {
     "planner_node": PlannerNodeParams,
     "recorder_node": RecorderNodeParams,
     "survivor_node": SurvivorNodeParams,
+    "image_decompressor": ImageDecompressorParams,
 }
 
 # config/<name>: its header comment and its sections (None: the keys at the top level)
