@@ -32,12 +32,32 @@ catkin_install_python(
   scripts/planner_node
   scripts/recorder_node
   scripts/survivor_node
+  scripts/image_decompressor
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config launch rviz
-  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
-)
+# ./rescue's workspace links each top-level folder of the checkout into .ws/src/rescue_vslam;
+# install() would copy those links (an install space pointing into the source tree), so each
+# folder is installed from its real path, by content.
+foreach(share_dir config launch rviz)
+  get_filename_component(real_dir ${CMAKE_CURRENT_SOURCE_DIR}/${share_dir} REALPATH)
+  install(DIRECTORY ${real_dir}/
+    DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${share_dir}
+  )
+endforeach()
+
+# The default detector model (the COCO YOLO11n OpenVINO INT8 export, 3.3 MB) that ./rescue
+# setup puts in .models/, so that the install space detects without model:=; without it the
+# detector's FATAL names model:= (rescue_vslam.detection.detector.default_model_path).
+get_filename_component(RESCUE_DEFAULT_MODEL
+  ${CMAKE_CURRENT_SOURCE_DIR}/.models/yolo11n_int8_openvino_model REALPATH)
+if(EXISTS ${RESCUE_DEFAULT_MODEL}/yolo11n.xml)
+  install(DIRECTORY ${RESCUE_DEFAULT_MODEL}/
+    DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/models/yolo11n_int8_openvino_model
+  )
+else()
+  message(STATUS "rescue_vslam: no ${RESCUE_DEFAULT_MODEL}: the install space has no default model")
+endif()
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

@@ -64,6 +64,9 @@
     <param name="width" value="$(arg width)" type="int"/>
     <param name="height" value="$(arg height)" type="int"/>
     <param name="max_frames" value="$(arg max_frames)" type="int"/>
+    <!-- the first frame once the detector (its model loaded), SLAM and the recorder take the
+         images (at most wait_timeout, 30 s), so that a file or folder is recorded whole -->
+    <rosparam param="wait_nodes" subst_value="true">$(eval str((['detector_node'] if arg('detector') else []) + (['slam_node'] if arg('slam') else []) + (['recorder_node'] if arg('record') else [])))</rosparam>
     <!-- the static base_frame -> camera transform (tf2 static broadcaster in camera_node) -->
     <param name="base_frame" value="$(arg base_frame)"/>
     <rosparam param="mount" subst_value="true">$(arg mount)</rosparam>

@@ -11,7 +11,7 @@ from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from rescue_vslam.paths import PACKAGE_ROOT
+from rescue_vslam.paths import PACKAGE_ROOT, package_file
 from rescue_vslam.errors import InputError
 
 MODEL_ENV = "RESCUE_VSLAM_MODEL"
@@ -19,6 +19,8 @@ DEFAULT_MODEL_CANDIDATES = (
     os.path.join(PACKAGE_ROOT, ".models", "yolo11n_int8_openvino_model"),
     os.path.join(PACKAGE_ROOT, ".models", "yolo11n.pt"),
     os.path.join(os.path.dirname(PACKAGE_ROOT), "shared", "models", "yolo11n_int8_openvino_model"),
+    # a catkin install space: <prefix>/share/rescue_vslam/models/ (CMakeLists.txt installs it)
+    package_file("models", "yolo11n_int8_openvino_model"),
 )
 
 
@@ -67,7 +69,7 @@ def default_model_path() -> str:
         if os.path.exists(candidate):
             return candidate
     raise InputError("no YOLO model found: put yolo11n.pt or an export folder in %s, "
-                     "or pass --model PATH (or model_path in --config)"
+                     "or pass --model PATH (or model_path in --config; ROS: model:=PATH)"
                      % os.path.join(PACKAGE_ROOT, ".models"))
 
 
