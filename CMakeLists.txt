@@ -36,27 +36,24 @@ catkin_install_python(
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-# ./rescue's workspace links each top-level folder of the checkout into .ws/src/rescue_vslam;
-# install() would copy those links (an install space pointing into the source tree), so each
-# folder is installed from its real path, by content.
+# ./rescue's workspace links each top-level folder of the checkout into .ws/src/rescue_vslam,
+# and install(DIRECTORY) copies a link as a link (an install space pointing into the source
+# tree): the folders' files are installed one by one, as real files (globbed at cmake time).
 foreach(share_dir config launch rviz)
-  get_filename_component(real_dir ${CMAKE_CURRENT_SOURCE_DIR}/${share_dir} REALPATH)
-  install(DIRECTORY ${real_dir}/
-    DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${share_dir}
-  )
+  file(GLOB share_files ${share_dir}/*)
+  install(FILES ${share_files} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${share_dir})
 endforeach()
 
 # The default detector model (the COCO YOLO11n OpenVINO INT8 export, 3.3 MB) that ./rescue
 # setup puts in .models/, so that the install space detects without model:=; without it the
 # detector's FATAL names model:= (rescue_vslam.detection.detector.default_model_path).
-get_filename_component(RESCUE_DEFAULT_MODEL
-  ${CMAKE_CURRENT_SOURCE_DIR}/.models/yolo11n_int8_openvino_model REALPATH)
-if(EXISTS ${RESCUE_DEFAULT_MODEL}/yolo11n.xml)
-  install(DIRECTORY ${RESCUE_DEFAULT_MODEL}/
+file(GLOB model_files .models/yolo11n_int8_openvino_model/*)
+if(model_files)
+  install(FILES ${model_files}
     DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/models/yolo11n_int8_openvino_model
   )
 else()
-  message(STATUS "rescue_vslam: no ${RESCUE_DEFAULT_MODEL}: the install space has no default model")
+  message(STATUS "${PROJECT_NAME}: no .models/yolo11n_int8_openvino_model: no default model installed")
 endif()
 
 if(CATKIN_ENABLE_TESTING)

@@ -37,9 +37,13 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-ultralytics-pip</exec_depend>
+  <!-- Not rosdep keys, on purpose (pip steps in the README, docs/interfaces.md "Install
+       space"): ultralytics and ultralytics-thop (pip install with no-deps: their own lists pull
+       pip OpenCV and a torch that replace a Jetson's), openvino, gtsam's Python wheels, and
+       torch/torchvision (Debian's, or NVIDIA's JetPack wheels on a Jetson). -->
 
   <test_depend>rostest</test_depend>
+  <test_depend>rosbag</test_depend>
   <test_depend>roslaunch</test_depend>
   <test_depend>rosnode</test_depend>
   <test_depend>rosgraph_msgs</test_depend>

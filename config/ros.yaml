@@ -131,6 +131,5 @@ survivor_node:
   marker_radius: 0.25       # a number > 0
 
 image_decompressor:
-  # Subscriber's TCP buffer: large, so a whole compressed image fits and stale ones drop (latest
-  # image only)
+  # Subscriber's TCP buffer: large, so a whole image fits and stale ones drop
   buff_size: 16777216       # an integer >= 1

@@ -1,12 +1,14 @@
 <?xml version="1.0"?>
 <!-- The demo: a video file (default: the default video) or an image folder through
-     camera -> SLAM -> detector -> survivors, planner -> recorder; records to out/demo/ (the
+     camera -> SLAM -> detector -> survivors, planner -> recorder; records to out_dir (./rescue demo: out/demo/; the
      files of video mode, survivors.csv, trajectory_tum.txt) and ends when the video does (the
      camera node is required).
      roslaunch rescue_vslam demo.launch [video:=FILE|FOLDER] [camera_info:=YAML] [rviz:=true] -->
 <launch>
-  <arg name="video" default="$(find rescue_vslam)/.cache/data/vtest.avi"
-       doc="video file or folder of images (sorted by name)"/>
+  <!-- ./rescue exports RESCUE_VSLAM_VIDEO (the default video in .cache/data/); from an install
+       space, or without it, give video:= -->
+  <arg name="video" default="$(optenv RESCUE_VSLAM_VIDEO)"
+       doc="video file or folder of images (sorted by name); default $RESCUE_VSLAM_VIDEO"/>
   <arg name="camera_info" default="$(find rescue_vslam)/config/camera_vtest.yaml"
        doc="camera_info YAML of the video's camera (camera_calibration format)"/>
   <arg name="calibration" default="" doc="SLAM calibration (KITTI calib.txt or camera_info YAML); empty = from camera/camera_info"/>
@@ -21,7 +23,7 @@
   <arg name="mask" default="" doc="obstacle mask image (non-zero = obstacle); empty = none"/>
   <arg name="resize_mask" default="false"/>
   <arg name="config" default="" doc="YAML overriding keys of config/rescue.yaml"/>
-  <arg name="out_dir" default="$(find rescue_vslam)/out/demo" doc="where the recorder writes"/>
+  <arg name="out_dir" default="rescue_vslam/demo" doc="where the recorder writes a folder per run; relative = under $ROS_HOME (~/.ros); ./rescue demo: out/demo"/>
   <arg name="survivors" default="true" doc="run survivor_node (people on the map)"/>
   <arg name="slam" default="true" doc="run slam_node"/>
   <arg name="record" default="true" doc="run recorder_node"/>

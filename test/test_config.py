@@ -104,7 +104,7 @@ def test_every_section_of_the_files_is_declared():
     assert sorted(c.__name__ for c in declared) == sorted(
         c.__name__ for c in [Config, SlamParams] + list(NODE_SECTIONS.values()))
     assert list(NODE_SECTIONS) == ["camera_node", "slam_node", "detector_node", "planner_node",
-                                   "recorder_node", "survivor_node"]
+                                   "recorder_node", "survivor_node", "image_decompressor"]
 
 
 @pytest.mark.parametrize("cls", [Config, SlamParams] + list(NODE_SECTIONS.values()),

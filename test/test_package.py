@@ -19,9 +19,12 @@ def test_package_xml_format3_with_real_keys():
     assert root.findtext("license").startswith("AGPL-3.0")
     deps = {e.text for e in root if e.tag.endswith("depend")}
     for key in ["python3-opencv", "python3-numpy", "python3-matplotlib", "python3-yaml",
-                "python3-ultralytics-pip", "rospy", "tf2_ros", "nav_msgs", "sensor_msgs",
-                "message_generation", "message_runtime"]:
+                "python3-scipy", "rospy", "tf2_ros", "nav_msgs", "sensor_msgs",
+                "message_generation", "message_runtime", "rosbag"]:
         assert key in deps, key
+    # no "-pip" keys: rosdep would pip-install Ultralytics with its dependencies, which can
+    # replace a Jetson's OpenCV and torch (the pip steps are documented instead)
+    assert not [key for key in deps if key.endswith("-pip")], deps
 
 
 def test_every_script_installed():

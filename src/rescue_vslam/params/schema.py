@@ -313,8 +313,8 @@ class ImageDecompressorParams(Section):
     """image_decompressor's private params (config/ros.yaml's image_decompressor)."""
 
     buff_size: int = key(
-        16777216, "Subscriber's TCP buffer: large, so a whole compressed image fits and stale "
-                  "ones drop (latest image only)", lo=1)
+        16777216, "Subscriber's TCP buffer: large, so a whole image fits and stale ones drop",
+        lo=1)
 
 
 @dataclass(frozen=True)
