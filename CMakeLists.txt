@@ -32,12 +32,29 @@ catkin_install_python(
   scripts/planner_node
   scripts/recorder_node
   scripts/survivor_node
+  scripts/image_decompressor
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config launch rviz
-  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
-)
+# ./rescue's workspace links each top-level folder of the checkout into .ws/src/rescue_vslam,
+# and install(DIRECTORY) copies a link as a link (an install space pointing into the source
+# tree): the folders' files are installed one by one, as real files (globbed at cmake time).
+foreach(share_dir config launch rviz)
+  file(GLOB share_files ${share_dir}/*)
+  install(FILES ${share_files} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${share_dir})
+endforeach()
+
+# The default detector model (the COCO YOLO11n OpenVINO INT8 export, 3.3 MB) that ./rescue
+# setup puts in .models/, so that the install space detects without model:=; without it the
+# detector's FATAL names model:= (rescue_vslam.detection.detector.default_model_path).
+file(GLOB model_files .models/yolo11n_int8_openvino_model/*)
+if(model_files)
+  install(FILES ${model_files}
+    DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/models/yolo11n_int8_openvino_model
+  )
+else()
+  message(STATUS "${PROJECT_NAME}: no .models/yolo11n_int8_openvino_model: no default model installed")
+endif()
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
@@ -54,4 +71,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/stop_on_sigint.test)
   add_rostest(test/ros/recorder.test)
   add_rostest(test/ros/vision.test)
+  add_rostest(test/ros/bag_play.test)
 endif()

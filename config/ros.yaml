@@ -138,3 +138,7 @@ survivor_node:
   # vision_msgs/Detection2DArray from any detector, filtered by min_conf and classes (the image
   # size from camera/camera_info or source_img).
   input: rescue             # a string of rescue or vision
+
+image_decompressor:
+  # Subscriber's TCP buffer: large, so a whole image fits and stale ones drop
+  buff_size: 16777216       # an integer >= 1
