@@ -21,7 +21,13 @@ add_message_files(
 )
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
+# rep105: dynamic_reconfigure of planner_node (the weights, start_px) and detector_node
+# (min_conf); the .cfg files live in config/ (the package's fixed top-level folders), their
+# ranges are checked against src/rescue_vslam/params/schema.py by test/test_reconfigure.py
+find_package(dynamic_reconfigure REQUIRED)
+generate_dynamic_reconfigure_options(config/Planner.cfg config/Detector.cfg)
+
+catkin_package(CATKIN_DEPENDS dynamic_reconfigure geometry_msgs message_runtime std_msgs)
 
 catkin_install_python(
   PROGRAMS
@@ -53,4 +59,8 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/survivors.test)
   add_rostest(test/ros/stop_on_sigint.test)
   add_rostest(test/ros/recorder.test)
+  # rep105: REP-105 tf, services, diagnostics, dynamic_reconfigure, camera_info_url
+  add_rostest(test/ros/rep105.test)
+  add_rostest(test/ros/reconfigure.test)
+  add_rostest(test/ros/camera_info_url.test)
 endif()

@@ -15,6 +15,12 @@ camera_node:
   source: '0'               # a non-empty string
   # camera_info YAML (as camera_calibration writes); "" = uncalibrated (K all zeros)
   camera_info: ''           # a string
+  # Calibration URL, file:///path or package://pkg/path ("" = camera_info). Wins over
+  # camera_info. The set_camera_info service (camera_calibration's commit) writes the new
+  # calibration there and publishes it at once; without a URL it writes to the camera_info file,
+  # else to $ROS_HOME/camera_info/camera.yaml. A URL whose file does not exist yet is an
+  # uncalibrated camera (said once), not an error.
+  camera_info_url: ''       # a string
   # Optical frame of the images (header.frame_id)
   frame_id: camera_optical  # a non-empty string
   # Frames per second; 0 = the file's own fps (10 for an image folder, 30 for a device)
@@ -53,6 +59,20 @@ slam_node:
   # the robot's base frame (with a static base -> camera transform on tf) to publish map -> base
   # instead, so that map -> base -> camera stays one tree.
   published_frame: ''       # a string
+  # REP-105: the odometry's frame; set: publish map -> odom ("" = no odometry). With wheel
+  # odometry publishing odom -> base_link, map -> odom is SLAM's camera pose composed with the
+  # inverse of tf's odom -> camera at the image's stamp, so the tree stays map -> odom ->
+  # base_link -> camera. Wins over published_frame.
+  odom_frame: ''            # a string
+  # How long the odom -> camera lookup waits for tf at the image's stamp (s)
+  tf_timeout_s: 0.05        # a number in [0, 1]
+  # Folder slam/save writes to; "" = the recorder's current run folder. recorder_node sets the
+  # param recorder/run_dir to its run folder (<out_dir>/<stamp>/); slam/save writes
+  # keyframes_tum.txt and map_points.ply there and has the recorder write survivors.csv and
+  # trajectory_tum.txt.
+  save_dir: ''              # a string
+  # /diagnostics: SLAM not tracking this long is an ERROR (shorter: a WARN)
+  lost_error_s: 5.0         # a number > 0
   # Publish slam/map_points every N-th frame (the cloud is the biggest message)
   cloud_every: 5            # an integer >= 1
   # Keep at most this many poses in slam/path, the latest (0 = all). Bounds the message and its
@@ -71,6 +91,8 @@ detector_node:
   buff_size: 16777216       # an integer >= 1
   # Publish detections/image (sector overlay), only while someone subscribes
   overlay: true             # true or false
+  # /diagnostics: a mean detector time per frame above this is a WARN (ms)
+  latency_warn_ms: 500.0    # a number > 0
 
 planner_node:
   # Obstacle mask image (the frame's size); "" = none. Obstacle = a non-zero colour that is
@@ -114,6 +136,8 @@ recorder_node:
   # out_dir. Each file is written whole and renamed into place, so a run killed at any moment
   # keeps a copy at most this old. 0 = at the end only.
   save_every_s: 5.0         # a number >= 0
+  # /diagnostics: free disk below this (MB) in the run's folder is a WARN
+  min_free_mb: 500.0        # a number >= 0
 
 survivor_node:
   # Calibration (KITTI calib.txt or camera_info YAML); "" = K from camera/camera_info

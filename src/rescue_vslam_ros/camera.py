@@ -8,9 +8,17 @@
   at the frame's size. Calibrated: as calibrated; frames of another size with the same aspect
   ratio (a driver's other mode, a resized stream) get K and P scaled to them, as
   image_proc's resize does; another aspect ratio (a crop) cannot be derived from the
-  calibration and is an InputError.
+  calibration and is an InputError. :meth:`CameraInfoFollower.replace` puts a new
+  calibration in use at once (the set_camera_info service).
+- camera_info_manager's small parts (Debian has no python3-camera-info-manager):
+  :func:`url_path` resolves ``file://`` and ``package://`` URLs, :func:`camera_info_yaml`
+  writes a calibration in camera_calibration's YAML, :func:`check_camera_info` says what is
+  wrong with one sent to set_camera_info.
 """
 
+import math
+import os
+import threading
 import time
 from typing import Any, Callable, Iterator, Optional, Tuple
 
@@ -152,14 +160,26 @@ class CameraInfoFollower(object):
         self.base.header.frame_id = self.base.header.frame_id or frame_id
         self.cache = {}           # (width, height) -> CameraInfo
         self.notes = []           # what was said about scaled sizes (one per size)
+        self.lock = threading.Lock()
+        self.last_size = None     # the latest frame's (width, height)
 
     def for_frame(self, width: int, height: int) -> Any:
         size = (int(width), int(height))
-        msg = self.cache.get(size)
-        if msg is None:
-            msg = self._make(*size)
-            self.cache[size] = msg
-        return msg
+        self.last_size = size
+        with self.lock:
+            msg = self.cache.get(size)
+            if msg is None:
+                msg = self._make(*size)
+                self.cache[size] = msg
+            return msg
+
+    def replace(self, info: Any) -> None:
+        """A new calibration (a copy of ``info``), used from the next frame on."""
+        import copy
+        info = copy.deepcopy(info)
+        info.header.frame_id = info.header.frame_id or self.base.header.frame_id
+        with self.lock:
+            self.base, self.calibrated, self.cache = info, True, {}
 
     def _make(self, width: int, height: int) -> Any:
         import copy
@@ -201,3 +221,66 @@ def scale_factors(width0: int, height0: int, width: int, height: int) -> Tuple[f
                          "(camera_calibration) and set camera_info to it"
                          % (width, height, width0, height0))
     return sx, sy
+
+
+# camera_info_manager's small parts ----------------------------------------------------------
+
+def url_path(url: str, find_package: Optional[Callable[[str], str]] = None) -> str:
+    """The file of a camera_info URL: ``file:///abs/path.yaml`` or
+    ``package://pkg/rel/path.yaml`` (``find_package``: the package's folder, rospkg's by
+    default); anything else is an InputError."""
+    if url.startswith("file://"):
+        path = url[len("file://"):]
+        if not path.startswith("/"):
+            raise InputError("camera_info_url %s: a file:// URL needs an absolute path "
+                             "(file:///...)" % url)
+        return os.path.expandvars(path)
+    if url.startswith("package://"):
+        rest = url[len("package://"):]
+        package, _, rel = rest.partition("/")
+        if not package or not rel:
+            raise InputError("camera_info_url %s: package://PACKAGE/PATH expected" % url)
+        if find_package is None:
+            import rospkg
+            find_package = rospkg.RosPack().get_path
+        try:
+            return os.path.join(find_package(package), rel)
+        except Exception as exc:  # rospkg.ResourceNotFound
+            raise InputError("camera_info_url %s: package %s not found (%s)"
+                             % (url, package, exc))
+    raise InputError("camera_info_url %r: only file:// and package:// URLs are supported" % url)
+
+
+def check_camera_info(info: Any) -> Optional[str]:
+    """What makes ``info`` unusable as a calibration (None: nothing)."""
+    if not info.width or not info.height:
+        return "width and height must be set"
+    for name, size in (("K", 9), ("R", 9), ("P", 12)):
+        values = list(getattr(info, name))
+        if len(values) != size or not all(math.isfinite(float(v)) for v in values):
+            return "%s must be %d finite numbers" % (name, size)
+    if not all(math.isfinite(float(v)) for v in info.D):
+        return "D must be finite numbers"
+    K = list(info.K)
+    if K[0] <= 0 or K[4] <= 0:
+        return "K's focal lengths must be positive, got fx=%r fy=%r" % (K[0], K[4])
+    return None
+
+
+def camera_info_yaml(info: Any, camera_name: str = "camera") -> str:
+    """``info`` as camera_calibration writes it (what camera_node's camera_info reads)."""
+    import yaml
+
+    def matrix(rows: int, cols: int, values) -> dict:
+        return {"rows": rows, "cols": cols, "data": [float(v) for v in values]}
+
+    data = {
+        "image_width": int(info.width), "image_height": int(info.height),
+        "camera_name": camera_name,
+        "camera_matrix": matrix(3, 3, info.K),
+        "distortion_model": info.distortion_model or "plumb_bob",
+        "distortion_coefficients": matrix(1, len(info.D), info.D),
+        "rectification_matrix": matrix(3, 3, info.R),
+        "projection_matrix": matrix(3, 4, info.P),
+    }
+    return yaml.safe_dump(data, default_flow_style=None, sort_keys=False)

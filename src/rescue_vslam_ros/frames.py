@@ -106,3 +106,24 @@ def quaternion_between(a: Sequence[float], b: Sequence[float]) -> Tuple[float, f
     q = np.array([c[0], c[1], c[2], 1.0 + d])
     q /= np.linalg.norm(q)
     return float(q[0]), float(q[1]), float(q[2]), float(q[3])
+
+
+# REP-105: map -> odom ---------------------------------------------------------------------
+
+def inverse(T: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid 4x4 transform."""
+    T = np.asarray(T, dtype=np.float64)
+    out = np.eye(4)
+    R = T[:3, :3]
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
+def map_to_odom(T_map_cam: np.ndarray, T_odom_cam: np.ndarray) -> np.ndarray:
+    """The map -> odom transform that makes map -> odom -> ... -> camera equal SLAM's camera
+    pose ``T_map_cam``, given the odometry's own ``T_odom_cam`` (odom -> base -> camera, as
+    tf has it at the image's stamp): ``T_map_odom = T_map_cam @ inverse(T_odom_cam)``
+    (REP-105: SLAM corrects the odometry's drift and never moves base_link itself)."""
+    return np.asarray(T_map_cam, dtype=np.float64) @ inverse(T_odom_cam)
+

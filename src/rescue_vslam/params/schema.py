@@ -238,6 +238,13 @@ class CameraNodeParams(Section):
         nonempty=True)
     camera_info: str = key(
         "", "camera_info YAML (as camera_calibration writes); \"\" = uncalibrated (K all zeros)")
+    camera_info_url: str = key(
+        "", "Calibration URL, file:///path or package://pkg/path (\"\" = camera_info)",
+        note="Wins over camera_info. The set_camera_info service (camera_calibration's "
+             "commit) writes the new calibration there and publishes it at once; without a "
+             "URL it writes to the camera_info file, else to "
+             "$ROS_HOME/camera_info/camera.yaml. A URL whose file does not exist yet is an "
+             "uncalibrated camera (said once), not an error.")
     frame_id: str = key("camera_optical", "Optical frame of the images (header.frame_id)",
                         nonempty=True)
     rate: float = key(
@@ -280,6 +287,22 @@ class SlamNodeParams(Section):
         "", "Child frame of the broadcast transform: \"\" = the images' frame (map -> camera)",
         note="Set it to the robot's base frame (with a static base -> camera transform on tf) "
              "to publish map -> base instead, so that map -> base -> camera stays one tree.")
+    odom_frame: str = key(
+        "", "REP-105: the odometry's frame; set: publish map -> odom (\"\" = no odometry)",
+        note="With wheel odometry publishing odom -> base_link, map -> odom is SLAM's camera "
+             "pose composed with the inverse of tf's odom -> camera at the image's stamp, so "
+             "the tree stays map -> odom -> base_link -> camera. Wins over published_frame.")
+    tf_timeout_s: float = key(
+        0.05, "How long the odom -> camera lookup waits for tf at the image's stamp (s)", lo=0,
+        hi=1)
+    save_dir: str = key(
+        "", "Folder slam/save writes to; \"\" = the recorder's current run folder",
+        note="recorder_node sets the param recorder/run_dir to its run folder "
+             "(<out_dir>/<stamp>/); slam/save writes keyframes_tum.txt and map_points.ply "
+             "there and has the recorder write survivors.csv and trajectory_tum.txt.")
+    lost_error_s: float = key(
+        5.0, "/diagnostics: SLAM not tracking this long is an ERROR (shorter: a WARN)", lo=0,
+        lo_open=True)
     cloud_every: int = key(
         5, "Publish slam/map_points every N-th frame (the cloud is the biggest message)", lo=1)
     path_length: int = key(
@@ -306,6 +329,9 @@ class DetectorNodeParams(Section):
         lo=1)
     overlay: bool = key(
         True, "Publish detections/image (sector overlay), only while someone subscribes")
+    latency_warn_ms: float = key(
+        500.0, "/diagnostics: a mean detector time per frame above this is a WARN (ms)", lo=0,
+        lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -358,6 +384,8 @@ class RecorderNodeParams(Section):
         5.0, "Rewrite survivors.csv and trajectory_tum.txt this often (s), and at the end", lo=0,
         note="Both in out_dir. Each file is written whole and renamed into place, so a run "
              "killed at any moment keeps a copy at most this old. 0 = at the end only.")
+    min_free_mb: float = key(
+        500.0, "/diagnostics: free disk below this (MB) in the run's folder is a WARN", lo=0)
 
 
 @dataclass(frozen=True)
