@@ -22,6 +22,8 @@
   <arg name="base_frame" default="base_link" doc="robot base frame; empty = no static transform, SLAM publishes map -> camera"/>
   <arg name="mount" default="[0.0, 0.0, 0.3, -1.5707963, 0.0, -1.5707963]"
        doc="base_frame -> frame_id: x y z (m) roll pitch yaw (rad); default: forward-looking camera 0.3 m up"/>
+  <arg name="odom_frame" default="" doc="REP-105: your wheel odometry's frame (it publishes odom -> base_frame); SLAM then publishes map -> odom instead of map -> base_frame"/>
+  <arg name="camera_info_url" default="" doc="calibration URL (file:///... or package://...), wins over camera_info; camera/set_camera_info writes there"/>
   <arg name="camera_height" default="" doc="camera height above the floor in metres: SLAM's map, path and tf in metres (empty = map units)"/>
   <arg name="survivors" default="true" doc="run survivor_node (people on the map)"/>
   <arg name="slam" default="true"/>
@@ -34,6 +36,7 @@
   <node pkg="rescue_vslam" type="camera_node" name="camera_node" required="true" output="screen">
     <param name="source" value="$(arg device)" type="str"/>
     <param name="camera_info" value="$(arg camera_info)"/>
+    <param name="camera_info_url" value="$(arg camera_info_url)"/>
     <param name="frame_id" value="$(arg frame_id)"/>
     <param name="rate" value="$(arg rate)" type="double"/>
     <param name="width" value="$(arg width)" type="int"/>
@@ -50,6 +53,8 @@
     <param name="map_frame" value="$(arg map_frame)"/>
     <!-- map -> base_link (so that map -> base_link -> camera is the SLAM camera pose) -->
     <param name="published_frame" value="$(arg base_frame)"/>
+    <!-- REP-105: with odom_frame set, map -> odom instead (odom -> base_link is the odometry's) -->
+    <param name="odom_frame" value="$(arg odom_frame)"/>
   </node>
 
   <node if="$(arg detector)" pkg="rescue_vslam" type="detector_node" name="detector_node" output="screen">
