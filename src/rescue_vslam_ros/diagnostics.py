@@ -18,7 +18,7 @@ Levels are diagnostic_msgs/DiagnosticStatus's: OK 0, WARN 1, ERROR 2.
 
 import collections
 import shutil
-from typing import Callable, Deque, List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 OK, WARN, ERROR = 0, 1, 2
 HARDWARE_ID = "rescue_vslam"
@@ -92,7 +92,7 @@ class LatencyWindow(object):
 
     def __init__(self, warn_ms: float, size: int = 30) -> None:
         self.warn_ms = warn_ms
-        self.times = collections.deque(maxlen=size)  # type: Deque[float]
+        self.times = collections.deque(maxlen=size)   # the latest latencies (ms)
         self.count = 0
 
     def add(self, ms: float) -> None:

@@ -3,7 +3,6 @@
 dynamic_reconfigure.client; the recommendations of the same detections follow §3's score."""
 
 import math
-import time
 import unittest
 
 import rospy

@@ -108,7 +108,7 @@ class Rep105Test(unittest.TestCase):
             try:
                 t = self.buffer.lookup_transform("map", CAMERA, pose.header.stamp,
                                                  rospy.Duration(1.0))
-            except tf2_ros.TransformException as exc:
+            except tf2_ros.TransformException:
                 continue
             np.testing.assert_allclose(matrix(t.transform), pose_of(pose.pose), atol=2e-3)
             checked += 1
