@@ -3,7 +3,7 @@
 while not tracking, slam/save and slam/reset, /diagnostics from slam, detector and recorder.
 
 The test node is the wheel odometry: odom -> base_link on tf at 50 Hz, a slow drive forward
-with a turn, which SLAM knows nothing of; map -> odom must then absorb the difference so that
+and a turn, which SLAM knows nothing of; map -> odom must then absorb the difference so that
 map -> odom -> base_link -> camera_optical is SLAM's camera pose at each image's stamp."""
 
 import math
@@ -32,9 +32,12 @@ CAMERA = "camera_optical"
 
 
 def odom_pose(t):
-    """The fake odometry's odom -> base_link at time t (s)."""
+    """The fake odometry's odom -> base_link at time t (s): constant velocity and turn rate,
+    so that tf's interpolation (linear, slerp) is exact between any two samples, and a /tf
+    message this busy test node drops does not move what it looks up (a curved path did, by
+    2 mm: seen once)."""
     yaw = 0.05 * t
-    return (0.3 * t, 0.1 * math.sin(t), 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+    return (0.3 * t, 0.05 * t, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
 
 
 def matrix(transform):
@@ -102,9 +105,18 @@ class Rep105Test(unittest.TestCase):
                 if t.child_frame_id == "base_link":
                     self.assertEqual(t.header.frame_id, "odom", "base_link's second parent")
 
+    def sent_stamps(self):
+        """Stamps of the map -> odom transforms slam_node sent (none for a frame whose odom
+        lookup failed: tf then interpolates between its neighbours)."""
+        return {t.header.stamp for msg in self.tf.all() for t in msg.transforms
+                if t.header.frame_id == "map" and t.child_frame_id == "odom"}
+
     def test_2_tf_through_odom_is_slams_pose(self):
         checked = 0
+        sent = self.sent_stamps()
         for pose in self.poses.all()[-15:]:
+            if pose.header.stamp not in sent:
+                continue
             try:
                 t = self.buffer.lookup_transform("map", CAMERA, pose.header.stamp,
                                                  rospy.Duration(1.0))
@@ -121,16 +133,22 @@ class Rep105Test(unittest.TestCase):
         odometry = self.odometry.all()
         self.assertGreater(len(odometry), 10)
         pose_stamps = {p.header.stamp: p for p in self.poses.all()}
-        for msg in odometry[-10:]:
+        sent = self.sent_stamps()
+        checked = 0
+        for msg in odometry[-15:]:
             self.assertEqual(msg.header.frame_id, "map")
             self.assertEqual(msg.child_frame_id, "base_link")
             self.assertEqual(msg.pose.covariance[0], -1.0)
             self.assertEqual(msg.twist.covariance[0], -1.0)
             self.assertIn(msg.header.stamp, pose_stamps)   # same frames as slam/pose
+            if msg.header.stamp not in sent:
+                continue
+            checked += 1
             T_base = self.buffer.lookup_transform("map", "base_link", msg.header.stamp,
                                                   rospy.Duration(1.0))
             np.testing.assert_allclose(matrix(T_base.transform), pose_of(msg.pose.pose),
                                        atol=2e-3)
+        self.assertGreater(checked, 5)
 
     def test_4_nothing_current_for_untracked_frames(self):
         tracked = {p.header.stamp for p in self.poses.all()}
