@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """rostest node (reconfigure.test): planner_node's weights and start pixel through
-dynamic_reconfigure.client; the recommendations of the same detections follow §3's score."""
+dynamic_reconfigure.client; the recommendations of the same detections follow §3's score.
+detector_node's min_conf (in namespace det): the bus image's people above it."""
 
 import math
 import unittest
 
+import cv2
 import rospy
 import rostest
 from dynamic_reconfigure.client import Client
+from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 import ros_test_common as common
@@ -94,6 +97,33 @@ class ReconfigureTest(unittest.TestCase):
         self.check(recs, 0.0, answer["w_path"], 10.0, (
             (W / 2.0, H - 1.0) if answer["start_x"] < 0 else (answer["start_x"],
                                                               answer["start_y"])))
+
+
+    def test_3_detector_min_conf(self):
+        client = Client("det/detector_node", timeout=60)
+        found = common.Collector("det/detections", DetectionArray)
+        pub = rospy.Publisher("det/camera/image_raw", Image, queue_size=1)
+        frame = cv2.imread(common.bus_image_path())
+        self.assertTrue(common.wait_connections(pub, 1, 90), "detector_node not subscribed")
+
+        def confidences():
+            stamp = rospy.Time.now()
+            pub.publish(common.image_msg(frame, stamp, "camera_optical"))
+            msg = found.wait_for(lambda m: m.header.stamp == stamp, 30)
+            self.assertIsNotNone(msg, "no detections")
+            return sorted(d.confidence for d in msg.detections)
+
+        self.assertAlmostEqual(client.get_configuration(timeout=10)["min_conf"], 0.25)
+        low = confidences()
+        self.assertGreaterEqual(len(low), 3)          # the bus image's people
+        self.assertTrue(all(c >= 0.25 for c in low))
+        cut = (low[0] + low[-1]) / 2.0
+        client.update_configuration({"min_conf": cut})
+        high = confidences()
+        self.assertTrue(0 < len(high) < len(low), (low, cut, high))
+        self.assertTrue(all(c >= cut for c in high))
+        answer = client.update_configuration({"min_conf": 7.0})
+        self.assertEqual(answer["min_conf"], 1.0)   # clamped to the .cfg's range
 
 
 if __name__ == "__main__":
