@@ -40,6 +40,18 @@ class KeyFrame:
     def valid_points(self) -> np.ndarray:
         return self.point_ids[self.point_ids >= 0]
 
+    def compact(self) -> None:
+        """Drop the keypoints, descriptors and BoW of a culled keyframe: it keeps its id,
+        frame, timestamp and pose (relative to its parent), which trajectories and survivors
+        placed from it still resolve through. A long mission culls most of the keyframes it
+        makes (one revisit after another); kept whole, each held ~0.2 MB for ever."""
+        self.uv = np.zeros((0, 2), dtype=self.uv.dtype)
+        self.octave = np.zeros(0, dtype=self.octave.dtype)
+        self.desc = np.zeros((0, 32), dtype=np.uint8)
+        self.point_ids = np.zeros(0, dtype=self.point_ids.dtype)
+        self.bow = {}
+        self.words = None
+
 
 class KeyFrameView:
     """A keyframe seen as a frame for ``tracking.search_by_projection``: its keypoints,
@@ -92,6 +104,8 @@ class Map:
         self.next_kf_id = 0
         self.loops = []  # type: List[tuple]
         self.correction_version = 0
+        # good keyframe id -> the culled keyframes whose pose is kept relative to it
+        self.culled_children = {}  # type: Dict[int, set]
 
     # ---- points ----
     def _grow(self, need: int) -> None:
@@ -285,15 +299,25 @@ class Map:
         return [self.keyframes[k] for k in ids]
 
     def set_bad(self, kf: KeyFrame, parent: KeyFrame) -> None:
+        """Cull ``kf``: its observations go, its pose is kept relative to ``parent`` (a good
+        keyframe), and what only a good keyframe needs is dropped (:meth:`KeyFrame.compact`).
+        Keyframes culled before it that were kept relative to it are kept relative to
+        ``parent`` instead, so every culled keyframe's pose is one step from a good one and
+        :meth:`resolved_pose` costs the same after an hour as after a minute."""
         kf.bad = True
         kf.parent = parent.id
         kf.T_rel_parent = kf.T_cw @ inv_T(parent.T_cw)
         for idx in np.flatnonzero(kf.point_ids >= 0):
             pid = int(kf.point_ids[idx])
             self.erase_observation(pid, kf)
-        for other in self.keyframes.values():
-            if other.parent == kf.id and not other.bad:
-                other.parent = parent.id
+        kf.compact()
+        moved = self.culled_children.pop(kf.id, set())
+        for child_id in moved:
+            child = self.keyframes[child_id]
+            child.T_rel_parent = child.T_rel_parent @ kf.T_rel_parent
+            child.parent = parent.id
+        moved.add(kf.id)
+        self.culled_children.setdefault(parent.id, set()).update(moved)
 
     def resolved_pose(self, kf_id: int) -> np.ndarray:
         """T_cw of a keyframe, through the parents of culled ones."""

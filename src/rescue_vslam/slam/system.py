@@ -236,9 +236,11 @@ class SlamSystem:
         self.last_tracked = frame.index
         if self.p.final_frame_refinement:
             k = np.flatnonzero(frame.point_ids >= 0)
-            self._frame_matches[frame.index] = (frame.point_ids[k].astype(np.int64),
+            # compact (13 bytes a match): point id, ideal pixel, pyramid level
+            self._frame_matches[frame.index] = (frame.point_ids[k].astype(np.int32),
                                                 frame.uv[k].astype(np.float32),
-                                                frame.sigma[k].astype(np.float32))
+                                                frame.octave[k].astype(np.uint8),
+                                                frame.scale_factor)
             if len(self._frame_matches) > MAX_REFINED_FRAMES:
                 del self._frame_matches[next(iter(self._frame_matches))]
 
@@ -280,7 +282,7 @@ class SlamSystem:
             T_step[:3, :3] = R
             if t_dir is not None:
                 # the direction from the views, the length of a cruising step of this map
-                T_step[:3, 3] = t_dir * _cruise_step(self._local_trajectory()[-100:])
+                T_step[:3, 3] = t_dir * _cruise_step(self._local_trajectory(last=100))
             T = T_step @ last.T_cw
         else:
             v = self.tracker.velocity if self.tracker.velocity is not None else np.eye(4)
@@ -310,6 +312,10 @@ class SlamSystem:
         self.initialiser = init
         if self._bootstrap(frame, res):
             self.new_maps.append(frame.index)
+            # the closed map is not resumed any more: what the segment keeps (poses,
+            # keyframes, points) is enough, and the rest (keyframes' features, the
+            # database, ...) would be held for the rest of the run, once per new map
+            self.segments[-1].pop("resume", None)
         else:
             # no map after all: the archived map is the last; the next start is chained to it
             self.segments.pop()["resume"](self)
@@ -473,7 +479,8 @@ class SlamSystem:
                 kf = mp.keyframes.get(ref)
                 if matches is None or kf is None or (not kf.bad and kf.frame_index == i):
                     continue  # posed before the map, too old, or a keyframe (in the BA)
-                pids, uv, sigma = matches
+                pids, uv, octave, scale_factor = matches
+                sigma = (scale_factor ** octave.astype(np.int64)).astype(np.float32)
                 alive = mp.alive[pids]
                 if np.count_nonzero(alive) < p.min_tracked_points:
                     continue
@@ -504,10 +511,14 @@ class SlamSystem:
         if self.background is not None:
             self.background.close()
 
-    def _local_trajectory(self) -> List[Tuple[int, float, np.ndarray]]:
+    def _local_trajectory(self, last: Optional[int] = None
+                          ) -> List[Tuple[int, float, np.ndarray]]:
+        """This map's poses (camera-to-world), all of them or the ``last`` ones only (what a
+        lost frame needs: resolving a long mission's every pose per frame costs O(run))."""
         with self.map.lock:
+            rows = self.frames if last is None else self.frames[-last:]
             return [(i, t, inv_T(T_rel @ self.map.resolved_pose(ref)))
-                    for i, t, ref, T_rel in self.frames]
+                    for i, t, ref, T_rel in rows]
 
     def _local_keyframes(self) -> List[Tuple[int, float, np.ndarray]]:
         with self.map.lock:
