@@ -1,9 +1,10 @@
 """When to make a keyframe: translation (relative to the scene's median depth) or rotation
-since the last keyframe above a threshold, too few of the reference keyframe's points still
+since the last keyframe above a threshold (and, on a revisit, since the reference keyframe
+too), too few of the reference keyframe's points still
 tracked, or too many frames since the last keyframe; but, once the map is past its first
 keyframes, not sooner than ``kf_min_frames`` after the last one unless the track is weak."""
 
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -25,11 +26,16 @@ class KeyframePolicy:
         """Why ``frame`` should become a keyframe (empty list: it should not)."""
         p = self.p
         out = []
-        T_rel = frame.T_cw @ np.linalg.inv(last_kf.T_cw)
-        trans = float(np.linalg.norm(camera_centre(frame.T_cw) - camera_centre(last_kf.T_cw)))
+        trans, rot = view_change(frame, last_kf)
+        if reference is not None and reference is not last_kf and not reference.bad:
+            # a place seen before (a revisit, a way back): the view is new only if it is far
+            # from the keyframe tracking leans on as well, else every revisit makes keyframes
+            # that culling then drops (measured: one every 2.3 frames on the looped clip)
+            trans_ref, rot_ref = view_change(frame, reference)
+            trans, rot = min(trans, trans_ref), min(rot, rot_ref)
         if trans > p.kf_max_translation * max(self.last_depth, 1e-6):
             out.append("translation")
-        if rotation_angle_deg(T_rel[:3, :3]) > p.kf_max_rotation_deg:
+        if rot > p.kf_max_rotation_deg:
             out.append("rotation")
         if reference is not None:
             pids = reference.valid_points()
@@ -58,3 +64,11 @@ class KeyframePolicy:
             if queued >= 2 or ("tracked_ratio" not in out and "rotation" not in out):
                 return []
         return out
+
+
+def view_change(frame: Frame, kf: KeyFrame) -> Tuple[float, float]:
+    """How far ``frame``'s camera is from ``kf``'s: the distance of their centres and the
+    angle of their relative rotation (degrees)."""
+    T_rel = frame.T_cw @ np.linalg.inv(kf.T_cw)
+    trans = float(np.linalg.norm(camera_centre(frame.T_cw) - camera_centre(kf.T_cw)))
+    return trans, rotation_angle_deg(T_rel[:3, :3])
