@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """./rescue bench: every benchmark, each figure beside a baseline measured in the same run.
 
-Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros,survivors``
-runs a subset; ``--quick`` shrinks the workloads (for a smoke run).
+Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros,survivors,soak``
+runs a subset; ``--quick`` shrinks the workloads (for a smoke run); ``--frames N`` sets the soak's
+length (default 5000 frames per source).
 """
 
 import argparse
@@ -25,7 +26,7 @@ from rescue_vslam.detection.detector import make_detection
 from rescue_vslam.planning.astar import astar, cost_field, path_cost
 from rescue_vslam.planning.plan import plan_frame
 
-SECTIONS = ("planning", "detector", "video", "slam", "ros", "survivors")
+SECTIONS = ("planning", "detector", "video", "slam", "ros", "survivors", "soak")
 
 
 def timed(fn, *args):
@@ -258,6 +259,9 @@ def print_table(results):
     if "survivors" in results and "seeds" in results["survivors"]:
         from bench.survivors_bench import print_table as survivors_table
         survivors_table(results["survivors"])
+    if "soak" in results and "sources" in results["soak"]:
+        from bench.soak_bench import print_table as soak_table
+        soak_table(results["soak"])
 
 
 def write_json_atomic(path, data):
@@ -270,9 +274,14 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default=",".join(SECTIONS))
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--frames", type=int, default=None,
+                        help="frames per source of the soak benchmark (default 5000; 600 with --quick)")
     parser.add_argument("--out", default=os.path.join(ROOT, "out", "bench"))
     args = parser.parse_args(argv)
     sections = [s for s in args.only.split(",") if s]
+    if args.frames is not None and args.frames < 2:
+        print("error: --frames must be at least 2, got %d" % args.frames, file=sys.stderr)
+        return 2
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
         print("error: unknown benchmark section '%s' (known: %s)" % (unknown[0], ", ".join(SECTIONS)),
@@ -294,7 +303,7 @@ def main(argv=None):
     if "video" in sections:
         print("video-mode benchmark ...", file=sys.stderr)
         results["video"] = bench_video(20 if quick else 200, os.path.join(args.out, "video"))
-    for name in ("slam", "ros", "survivors"):
+    for name in ("slam", "ros", "survivors", "soak"):
         if name in sections:
             try:
                 module = importlib.import_module("bench.%s_bench" % name)
@@ -304,6 +313,8 @@ def main(argv=None):
             print("%s benchmark ..." % name, file=sys.stderr)
             if name == "survivors":
                 module.run(results, quick=quick)
+            elif name == "soak":
+                module.run(results, quick=quick, frames=args.frames)
             else:
                 module.run(results)
     write_json_atomic(os.path.join(args.out, "results.json"), results)
