@@ -76,13 +76,15 @@ def structure_sizes(system) -> Dict[str, int]:
         kfs = list(mp.keyframes.values())
         return {
             "keyframes": sum(1 for k in kfs if not k.bad),
-            "keyframes_stored": len(kfs),       # culled ones included (their features kept?)
+            "keyframes_stored": len(kfs),       # culled ones included
             "keyframe_features_stored": sum(0 if k.desc is None else len(k.desc) for k in kfs),
             "map_points": mp.n_alive(),
             "point_slots": mp.n_points,          # alive and dead rows of the point arrays
             "database_keyframes": len(system.database),
             "trajectory": len(system.frames),
-            "refit_matches": len(system._frame_matches),
+            "refit_matches": len(system._frame_matches),   # capped at MAX_REFINED_FRAMES
+            "refit_bytes": sum(sum(a.nbytes for a in m[:3])
+                               for m in list(system._frame_matches.values())),
             "segments": len(system.segments),
             "loops": len(mp.loops),
         }
