@@ -13,7 +13,8 @@ truth.
 
 Sources: the KITTI clip (``../shared/data/kitti06_0000_0050``, 51 frames) and the rescue
 scenario made at setup (``.cache/scenario``, 420 frames, turns on the spot). ``run(results)``
-fills ``results["soak"]``; ``python -m bench.soak_bench --frames 1500`` is a quick run.
+(``./rescue bench --only soak [--frames N]``) fills ``results["soak"]`` for the KITTI clip;
+``python -m bench.soak_bench [--frames 1500] [--source kitti,scenario]`` runs either or both.
 """
 
 import argparse
@@ -184,7 +185,10 @@ def summarise(per_frame: np.ndarray, timeline: List[Dict[str, Any]], rss_start: 
 
 
 def run(results: Dict[str, Any], quick: bool = False, frames: Optional[int] = None,
-        sources=("kitti", "scenario")) -> None:
+        sources=("kitti",)) -> None:
+    """The ``soak`` section of ``./rescue bench``: the KITTI clip (the scenario, which spends
+    long stretches LOST at ~0.4 s a frame, would add half an hour: ``python -m
+    bench.soak_bench --source kitti,scenario`` runs both)."""
     frames = frames or (600 if quick else FRAMES)
     out = {"frames": frames, "window": min(WINDOW, frames // 2), "sources": {}}
     for source in sources:
