@@ -273,3 +273,8 @@ def test_path_history_keeps_what_falls_off_a_bounded_path():
     assert stamps == list(range(0, 23))
     assert all(p.pose.position.x == 22.0 for p in poses[-bound:])   # the latest message's
     assert poses[0].pose.position.x == 4.0    # frame 0 last seen in the 4th message
+    # a SLAM reset: an empty path, then a new map's; nothing recorded before is lost
+    history.add(Path())
+    assert [p.header.stamp.secs for p in history.poses()] == list(range(0, 23))
+    history.add(path(30, 32, 1.0))
+    assert [p.header.stamp.secs for p in history.poses()] == list(range(0, 23)) + [30, 31, 32]

@@ -150,9 +150,11 @@ class PathHistory:
     def add(self, msg) -> None:
         prev = self.latest
         self.latest = msg
-        if prev is None or not prev.poses or not msg.poses:
+        if prev is None or not prev.poses:
             return
-        first = msg.poses[0].header.stamp.to_nsec()
+        # what the new message no longer holds: all of the last one after a reset (an empty
+        # path, or a new map's path that starts later)
+        first = msg.poses[0].header.stamp.to_nsec() if msg.poses else float("inf")
         after = self.older[-1].header.stamp.to_nsec() if self.older else -1
         for pose in prev.poses:
             stamp = pose.header.stamp.to_nsec()

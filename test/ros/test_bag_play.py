@@ -9,7 +9,14 @@ camera_info_topic:=/cam/camera_info use_sim_time:=true [compressed:=true]`` on t
 (the .test sets /use_sim_time), waits until the detector, SLAM and the recorder subscribe, then
 ``rosbag play --clock``; it checks ``detections`` and ``slam/pose`` (stamped with bag time:
 the header of each image kept), that no camera_node ran, and the recorder's files after
-SIGINT. The bag is written before anything plays it, so nothing races."""
+SIGINT. The bag is written before anything plays it, so nothing races.
+
+The second run (compressed) is also the REP-105 robot of issue 22's "done when": this node is
+its wheel odometry (odom -> base_link on tf, in bag time) and its URDF (a static base_link ->
+camera), the stack runs with ``odom_frame:=odom base_frame:=base_link``; it checks
+``detections/vision`` (vision_msgs, the image's stamps), the tf tree map -> odom -> base_link
+(base_link never a child of map) and both services, ``slam/save`` (the map's files in the
+run's folder) and ``slam/reset`` (SLAM back to INITIALISING)."""
 
 import csv
 import os
@@ -26,13 +33,17 @@ import rosbag
 import rosgraph
 import rospy
 import rostest
+import tf2_ros
+import threading
 import yaml
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from std_srvs.srv import Empty, Trigger
+from tf2_msgs.msg import TFMessage
 from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Header
 
 import ros_test_common as common
-from rescue_vslam.msg import DetectionArray
+from rescue_vslam.msg import DetectionArray, SlamStatus
 from rescue_vslam_ros import images
 
 SCENARIO = os.path.join(common.PACKAGE_ROOT, ".cache", "scenario")
@@ -96,6 +107,14 @@ class BagPlayTest(unittest.TestCase):
         cls.work = tempfile.mkdtemp(prefix="rescue_bag_play_")
         cls.detections = common.Collector("detections", DetectionArray)
         cls.poses = common.Collector("slam/pose", PoseStamped)
+        cls.tf = common.Collector("/tf", TFMessage, queue_size=2000)
+        cls.status = common.Collector("slam/status", SlamStatus, queue_size=500)
+        try:
+            from vision_msgs.msg import Detection2DArray
+            cls.vision = common.Collector("detections/vision", Detection2DArray)
+        except ImportError:
+            cls.vision = None
+        cls.services = {}
         cls.runs = {}
         for kind, start in (("raw", RAW_START), ("compressed", COMPRESSED_START)):
             cls.runs[kind] = cls.run_bag(kind, start)
@@ -115,6 +134,13 @@ class BagPlayTest(unittest.TestCase):
                 "use_sim_time:=true", "out_dir:=" + out, "base_frame:=", "nice:=0",
                 "calibration:=" + os.path.join(SCENARIO, "calib.txt"),
                 "compressed:=%s" % ("true" if kind == "compressed" else "false")]
+        robot = kind == "compressed"   # the REP-105 robot: wheel odometry and a URDF
+        if robot:
+            args[args.index("base_frame:=")] = "base_frame:=base_link"
+            args.append("odom_frame:=odom")
+            cls.start_odometry()
+        first_tf, first_status = cls.tf.count(), cls.status.count()
+        first_vision = cls.vision.count() if cls.vision is not None else 0
         log = open(os.path.join(cls.work, kind + ".log"), "w")
         launch = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
                                   start_new_session=True)
@@ -129,9 +155,19 @@ class BagPlayTest(unittest.TestCase):
         decoder = "/image_decompressor" in subscribers(TOPIC + "/compressed")
         played = None
         if ready:
-            played = subprocess.run(["rosbag", "play", "--clock", "-q", "-r", str(PLAY_RATE),
-                                     bag], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                    universal_newlines=True, timeout=120)
+            player = subprocess.Popen(["rosbag", "play", "--clock", "-q", "-r", str(PLAY_RATE),
+                                       bag], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                      universal_newlines=True)
+            if robot:
+                # the services while the robot runs: the bag's first 45 frames played
+                time.sleep(0.75 * FRAMES / FPS / PLAY_RATE)
+                cls.services = cls.call_services()
+            try:
+                said, _ = player.communicate(timeout=120)
+            except subprocess.TimeoutExpired:
+                player.kill()
+                said, _ = player.communicate()
+            played = subprocess.CompletedProcess(player.args, player.returncode, said)
             time.sleep(4.0)   # the last frames through the detector and the recorder
         launch.send_signal(signal.SIGINT)
         try:
@@ -145,7 +181,57 @@ class BagPlayTest(unittest.TestCase):
         return dict(stamps=stamps, out=out, ready=ready, decoder=decoder, played=played,
                     output=output, returncode=launch.returncode,
                     detections=cls.detections.all()[first_detection:],
-                    poses=cls.poses.all()[first_pose:])
+                    poses=cls.poses.all()[first_pose:], tf=cls.tf.all()[first_tf:],
+                    status=cls.status.all()[first_status:],
+                    vision=cls.vision.all()[first_vision:] if cls.vision is not None else None)
+
+    @classmethod
+    def start_odometry(cls):
+        """odom -> base_link at 20 Hz in ROS (bag) time, a slow drive forward; a static
+        base_link -> camera (what a URDF gives)."""
+        cls.static = tf2_ros.StaticTransformBroadcaster()
+        mount = TransformStamped()
+        mount.header.stamp = rospy.Time.now()
+        mount.header.frame_id, mount.child_frame_id = "base_link", FRAME_ID
+        mount.transform.translation.z = 0.3
+        # a forward-looking optical frame: z forward = base x, x right = −base y, y down = −z
+        mount.transform.rotation.x, mount.transform.rotation.y = -0.5, 0.5
+        mount.transform.rotation.z, mount.transform.rotation.w = -0.5, 0.5
+        cls.static.sendTransform(mount)
+        broadcaster = tf2_ros.TransformBroadcaster()
+
+        def drive():
+            last = None
+            while not rospy.is_shutdown():
+                now = rospy.Time.now()
+                if now == last:          # the bag's clock stands still: nothing new to say
+                    time.sleep(0.05)
+                    continue
+                last = now
+                t = TransformStamped()
+                t.header.stamp, t.header.frame_id, t.child_frame_id = now, "odom", "base_link"
+                t.transform.translation.x = 0.05 * (now.to_sec() % 100.0)
+                t.transform.rotation.w = 1.0
+                broadcaster.sendTransform(t)
+                time.sleep(0.05)
+
+        threading.Thread(target=drive, daemon=True).start()
+
+    @classmethod
+    def call_services(cls):
+        out = {}
+        rospy.wait_for_service("slam/save", timeout=10)
+        out["save"] = rospy.ServiceProxy("slam/save", Trigger)()
+        out["save_at"] = time.time()
+        rospy.wait_for_service("slam/reset", timeout=10)
+        before = cls.status.count()
+        rospy.ServiceProxy("slam/reset", Empty)()
+        deadline = time.time() + 5   # (a status of a frame already in flight may come first)
+        while time.time() < deadline and not any(
+                m.state == "INITIALISING" for m in cls.status.all()[before:]):
+            time.sleep(0.1)
+        out["after_reset"] = cls.status.all()[before:]
+        return out
 
     def check_run(self, kind):
         run = self.runs[kind]
@@ -192,6 +278,37 @@ class BagPlayTest(unittest.TestCase):
     def test_compressed_bag(self):
         run = self.check_run("compressed")
         self.assertTrue(run["decoder"], run["output"][-4000:])
+
+    def test_rep105_robot_on_the_bag(self):
+        """The compressed run's robot: vision_msgs, map -> odom -> base_link, both services."""
+        run = self.runs["compressed"]
+        tail = run["output"][-4000:]
+        stamps = set(s.to_nsec() for s in run["stamps"])
+        self.assertIsNotNone(run["vision"], "vision_msgs not importable in the test")
+        self.assertGreaterEqual(len(run["vision"]), FRAMES // 4, tail)
+        for msg in run["vision"]:
+            self.assertIn(msg.header.stamp.to_nsec(), stamps)
+        boxes = [d for m in run["vision"] for d in m.detections]
+        self.assertGreater(len(boxes), 0)
+        self.assertEqual(boxes[0].results[0].id, 0)   # COCO person
+        parents = {}
+        for msg in run["tf"]:
+            for t in msg.transforms:
+                parents.setdefault(t.child_frame_id, set()).add(t.header.frame_id)
+        self.assertEqual(parents.get("odom"), {"map"}, parents)
+        self.assertEqual(parents.get("base_link"), {"odom"}, parents)   # one parent (REP-105)
+        saved = self.services["save"]
+        self.assertTrue(saved.success, saved.message)
+        latest = os.path.join(run["out"], "latest")
+        for name in ("keyframes_tum.txt", "map_points.ply", "trajectory_tum.txt"):
+            path = os.path.join(latest, name)
+            self.assertTrue(os.path.isfile(path) and os.path.getsize(path) > 0,
+                            "%s not in %s (%s): %s; slam/save said %r" % (
+                                name, latest, os.path.realpath(latest),
+                                os.listdir(latest) if os.path.isdir(latest) else "no folder",
+                                saved.message))
+        after = self.services["after_reset"]
+        self.assertIn("INITIALISING", [m.state for m in after], "slam/status after slam/reset")
 
 
 if __name__ == "__main__":
