@@ -169,6 +169,10 @@ class BagPlayTest(unittest.TestCase):
                 said, _ = player.communicate()
             played = subprocess.CompletedProcess(player.args, player.returncode, said)
             time.sleep(4.0)   # the last frames through the detector and the recorder
+            if robot:
+                # the bag has ended: ROS time stands still, and slam_node still answers
+                # (its tf wait for the last image's odometry once ran in ROS time, for ever)
+                cls.services["late_save"] = cls.timed_call("slam/save", Trigger, 20.0)
         launch.send_signal(signal.SIGINT)
         try:
             launch.wait(timeout=40)
@@ -217,12 +221,30 @@ class BagPlayTest(unittest.TestCase):
 
         threading.Thread(target=drive, daemon=True).start()
 
+    @staticmethod
+    def timed_call(name, kind, timeout_s):
+        """The service's answer, or None if it gives none within timeout_s (wall time)."""
+        answer = []
+
+        def call():
+            try:
+                answer.append(rospy.ServiceProxy(name, kind)())
+            except Exception as exc:  # the node went away
+                answer.append(exc)
+
+        worker = threading.Thread(target=call, daemon=True)
+        worker.start()
+        worker.join(timeout_s)
+        return answer[0] if answer else None
+
     @classmethod
     def call_services(cls):
         out = {}
         rospy.wait_for_service("slam/save", timeout=10)
         out["save"] = rospy.ServiceProxy("slam/save", Trigger)()
-        out["save_at"] = time.time()
+        folder = str(rospy.get_param("recorder/run_dir", ""))
+        out["saved_sizes"] = {name: os.path.getsize(os.path.join(folder, name))
+                              for name in os.listdir(folder)} if os.path.isdir(folder) else {}
         rospy.wait_for_service("slam/reset", timeout=10)
         before = cls.status.count()
         rospy.ServiceProxy("slam/reset", Empty)()
@@ -299,16 +321,15 @@ class BagPlayTest(unittest.TestCase):
         self.assertEqual(parents.get("base_link"), {"odom"}, parents)   # one parent (REP-105)
         saved = self.services["save"]
         self.assertTrue(saved.success, saved.message)
-        latest = os.path.join(run["out"], "latest")
+        sizes = self.services["saved_sizes"]   # the run folder right after slam/save
         for name in ("keyframes_tum.txt", "map_points.ply", "trajectory_tum.txt"):
-            path = os.path.join(latest, name)
-            self.assertTrue(os.path.isfile(path) and os.path.getsize(path) > 0,
-                            "%s not in %s (%s): %s; slam/save said %r" % (
-                                name, latest, os.path.realpath(latest),
-                                os.listdir(latest) if os.path.isdir(latest) else "no folder",
-                                saved.message))
+            self.assertGreater(sizes.get(name, 0), 0, "%s after slam/save: %s (it said %r)"
+                               % (name, sizes, saved.message))
         after = self.services["after_reset"]
         self.assertIn("INITIALISING", [m.state for m in after], "slam/status after slam/reset")
+        late = self.services.get("late_save")
+        self.assertIsNotNone(late, "slam/save gave no answer in 20 s once the bag had ended")
+        self.assertTrue(getattr(late, "success", False), late)
 
 
 if __name__ == "__main__":
