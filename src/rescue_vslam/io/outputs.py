@@ -163,7 +163,7 @@ class OutputDir:
             os.mkdir(self.previous)
             for name in names:
                 os.replace(os.path.join(self.path, name), os.path.join(self.previous, name))
-            _fsync_folder(self.path)
+            _fsync(self.path)
         self.begun = True
         return self.path
 
@@ -201,7 +201,7 @@ def new_run_folder(out_dir: str, now: Optional[float] = None) -> str:
             continue
         except OSError as exc:
             raise InputError("cannot create run folder %s (%s)" % (path, exc.strerror or exc))
-        _fsync_folder(out_dir)
+        _fsync(out_dir)
         return path
     raise InputError("no free run folder name for %s in %s" % (stamp, out_dir))
 
@@ -216,7 +216,7 @@ def point_latest(out_dir: str, run_folder: str) -> Optional[str]:
             os.unlink(tmp)
         os.symlink(os.path.basename(os.path.normpath(run_folder)), tmp)
         os.replace(tmp, link)
-        _fsync_folder(out_dir)
+        _fsync(out_dir)
         return None
     except OSError as exc:
         if os.path.lexists(tmp):
@@ -276,14 +276,15 @@ def atomic_write_bytes(path: str, data: bytes, durable: bool = True) -> None:
             os.unlink(tmp)
         raise
     if durable:
-        _fsync_folder(folder)
+        _fsync(folder)
 
 
-def _fsync_folder(folder: str) -> None:
-    """The folder's entries on disk (so a rename into it survives a power loss); best effort
-    where a file system cannot sync a folder."""
+def _fsync(path: str) -> None:
+    """A file's or a folder's entries on disk, best effort: a folder so that a rename into it
+    survives a power loss (where the file system can sync a folder), a file that another
+    library (FFmpeg) writes (its dirty pages are flushed whichever descriptor asks)."""
     try:
-        fd = os.open(folder, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY)
     except OSError:
         return
     try:
@@ -344,21 +345,6 @@ def _write_all(fd: int, data: bytes) -> None:
     while view:
         done = os.write(fd, view)
         view = view[done:]
-
-
-def _fsync_path(path: str) -> None:
-    """fsync a file that another library (FFmpeg) writes: a file's dirty pages are flushed
-    whichever descriptor asks. Best effort."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 class RecommendationCsv:
@@ -458,10 +444,10 @@ def remux(source: str, target: str, timeout: float = 600.0) -> Optional[str]:
         if proc.returncode != 0:
             lines = proc.stderr.decode(errors="replace").strip().splitlines()
             return "ffmpeg failed (%s)" % (lines[-1] if lines else "exit %d" % proc.returncode)
-        _fsync_path(tmp)
+        _fsync(tmp)
         os.chmod(tmp, _umask_mode())
         os.replace(tmp, target)
-        _fsync_folder(folder)
+        _fsync(folder)
         return None
     except (OSError, subprocess.SubprocessError) as exc:
         return str(exc)
@@ -527,18 +513,18 @@ class AnnotatedVideo:
         self.frames += 1
         self.segments[-1]["frames"] += 1
         if self.sync_every_s >= 0 and time.monotonic() - self.synced >= self.sync_every_s:
-            _fsync_path(self.segments[-1]["recording"])
+            _fsync(self.segments[-1]["recording"])
             self.synced = time.monotonic()
 
     def _finish_segment(self) -> None:
         segment = self.segments[-1]
         self.writer.release()
         self.writer = None
-        _fsync_path(segment["recording"])
+        _fsync(segment["recording"])
         problem = remux(segment["recording"], segment["final"])
         if problem is None:
             os.unlink(segment["recording"])
-            _fsync_folder(os.path.dirname(os.path.abspath(segment["final"])))
+            _fsync(os.path.dirname(os.path.abspath(segment["final"])))
             segment["path"] = segment["final"]
         else:
             message = "%s kept as %s: %s" % (os.path.basename(segment["final"]),
