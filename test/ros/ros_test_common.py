@@ -12,8 +12,11 @@ from std_msgs.msg import Header
 HERE = os.path.dirname(os.path.realpath(__file__))
 PACKAGE_ROOT = os.path.dirname(os.path.dirname(HERE))
 SCRIPTS = os.path.join(PACKAGE_ROOT, "scripts")
-SHARED_DATA = os.environ.get("RESCUE_SHARED_DATA",
-                             os.path.join(os.path.dirname(PACKAGE_ROOT), "shared", "data"))
+# the shared data: $RESCUE_SHARED_DATA, else $RESCUE_SHARED/data (./rescue exports it), else
+# ../shared/data beside the checkout
+SHARED_DATA = os.environ.get("RESCUE_SHARED_DATA") or os.path.join(
+    os.environ.get("RESCUE_SHARED") or os.path.join(os.path.dirname(PACKAGE_ROOT), "shared"),
+    "data")
 
 
 def bus_image_path():
