@@ -99,3 +99,41 @@ def test_slam_mode_with_a_camera_height_is_metric(scenario, tmp_path):
                    overrides={"threaded": False})
     assert not raw["metric"] and raw["scale"] == 1.0
     assert len(poses) == raw["frames_with_pose"]
+
+
+def test_mission_map_labels_cover_no_disc_and_no_other_label():
+    """Survivors standing close together on a wide map: every "#id conf" label is drawn where
+    it hides no survivor's disc and no other label, and inside the plot."""
+    import numpy as np
+    from rescue_vslam.survivors.tracker import Survivor
+    from rescue_vslam.viz.mission_map import DISC_PT, mission_map_figure
+    rng = np.random.default_rng(5)
+    trajectory = [(i, 0.1 * i, np.eye(4)) for i in range(20)]
+    for i, (_, _, T) in enumerate(trajectory):
+        T[:3, 3] = (0.0, 0.0, 0.5 * i)
+    people = [(2.0, 4.0), (2.25, 4.2), (1.8, 4.25), (2.1, 3.75), (6.0, 9.0), (6.2, 9.1)]
+    survivors = [Survivor(k + 1, np.array([x, 0.0, z]), 0, 10, 10, 0.5 + 0.05 * k, k == 2)
+                 for k, (x, z) in enumerate(people)]
+    points = rng.uniform(-2, 10, size=(500, 3))
+    fig = mission_map_figure(trajectory, points, survivors)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+    labels = [t for t in ax.texts if t.get_text().strip().startswith("#")]
+    assert sorted(int(t.get_text().split()[0][1:]) for t in labels) == [1, 2, 3, 4, 5, 6]
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    r = 0.5 * DISC_PT * fig.dpi / 72.0
+    frame = ax.get_window_extent()
+    for i, b in enumerate(boxes):
+        assert frame.x0 - 1 <= b.x0 and b.x1 <= frame.x1 + 1
+        assert frame.y0 - 1 <= b.y0 and b.y1 <= frame.y1 + 1
+        for s in survivors:
+            cx, cy = ax.transData.transform((s.position[0], s.position[2]))
+            # the disc's circle against the label's box: the nearest box point is outside it
+            nx, ny = min(max(cx, b.x0), b.x1), min(max(cy, b.y0), b.y1)
+            assert (nx - cx) ** 2 + (ny - cy) ** 2 >= (0.9 * r) ** 2, (labels[i].get_text(), s.id)
+        for j in range(i):
+            o = boxes[j]
+            assert min(b.x1, o.x1) - max(b.x0, o.x0) <= 0.5 or \
+                min(b.y1, o.y1) - max(b.y0, o.y0) <= 0.5, (labels[i].get_text(),
+                                                           labels[j].get_text())

@@ -41,12 +41,9 @@ def mission_map_figure(trajectory: Sequence[Tuple[int, float, np.ndarray]], poin
         ax.plot(xyz[-1, 0], xyz[-1, 2], "s", c="tab:blue", ms=9, label="now")
     for s in survivors:
         colour = "tab:red" if s.moving else "tab:orange"
-        ax.plot(s.position[0], s.position[2], "o", ms=16, c=colour, mec="k", alpha=0.85)
+        ax.plot(s.position[0], s.position[2], "o", ms=DISC_PT, c=colour, mec="k", alpha=0.85)
         ax.annotate("%d" % s.id, (s.position[0], s.position[2]), ha="center", va="center",
                     fontsize=9, weight="bold")
-        ax.annotate("  #%d %.2f%s" % (s.id, s.best_confidence, " moving" if s.moving else ""),
-                    (s.position[0], s.position[2]), xytext=(10, 8), textcoords="offset points",
-                    fontsize=9)
     if survivors:
         ax.plot([], [], "o", c="tab:orange", mec="k", ms=10, label="survivor (id)")
         if any(s.moving for s in survivors):
@@ -58,7 +55,71 @@ def mission_map_figure(trajectory: Sequence[Tuple[int, float, np.ndarray]], poin
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
+    place_labels(fig, ax, survivors)
     return fig
+
+
+DISC_PT = 16            # a survivor's disc, diameter in points
+LABEL_FONT_PT = 9
+# where a label may go, as offsets of its corner from the disc's centre (points), best first
+_DIRECTIONS = ((1, 1), (1, -1), (-1, 1), (-1, -1), (0, 1), (0, -1), (1, 0), (-1, 0))
+_RINGS = (12.0, 24.0, 40.0)
+
+
+def _overlap(a, b) -> float:
+    """Overlap area of two boxes (x0, y0, x1, y1)."""
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    return w * h if w > 0 and h > 0 else 0.0
+
+
+def place_labels(fig, ax, survivors) -> list:
+    """Each survivor's label ("#id confidence [moving]") beside its disc where it covers no
+    other disc and no label already placed: candidate spots around the disc, nearest first,
+    each scored by the area it covers (discs, labels, outside the axes); a label pushed away
+    from its disc gets a thin leader line. Returns the annotations (their boxes, for tests)."""
+    if not survivors:
+        return []
+    fig.canvas.draw()                       # fixes the limits, so data -> pixels is final
+    px = fig.dpi / 72.0
+    to_px = ax.transData.transform
+    centres = [to_px((s.position[0], s.position[2])) for s in survivors]
+    r = 0.5 * DISC_PT * px
+    discs = [(c[0] - r, c[1] - r, c[0] + r, c[1] + r) for c in centres]
+    frame = ax.get_window_extent()
+    renderer = fig.canvas.get_renderer()
+    placed, notes = [], []
+    for k, s in enumerate(survivors):
+        text = "#%d %.2f%s" % (s.id, s.best_confidence, " moving" if s.moving else "")
+        probe = ax.text(0, 0, text, fontsize=LABEL_FONT_PT)
+        box = probe.get_window_extent(renderer)
+        probe.remove()
+        w, h = box.width, box.height
+        best = None
+        for ring in _RINGS:
+            for dx, dy in _DIRECTIONS:
+                # the label's box with its near corner (or edge midpoint) ``ring`` points away
+                ox = dx * ring * px - (w if dx < 0 else (w / 2 if dx == 0 else 0))
+                oy = dy * ring * px - (h if dy < 0 else (h / 2 if dy == 0 else 0))
+                x0, y0 = centres[k][0] + ox, centres[k][1] + oy
+                cand = (x0, y0, x0 + w, y0 + h)
+                cost = sum(_overlap(cand, d) for d in discs) + sum(_overlap(cand, b)
+                                                                   for b in placed)
+                inside = _overlap(cand, (frame.x0, frame.y0, frame.x1, frame.y1))
+                cost += 2.0 * (w * h - inside)
+                cost += 1e-3 * ring                 # nearer is better among equals
+                if best is None or cost < best[0]:
+                    best = (cost, cand, ox, oy, ring)
+            if best[0] < 1.0:                      # a free spot on this ring
+                break
+        _, cand, ox, oy, ring = best
+        placed.append(cand)
+        arrow = dict(arrowstyle="-", lw=0.6, color="0.3") if ring > _RINGS[0] else None
+        notes.append(ax.annotate(text, (s.position[0], s.position[2]),
+                                 xytext=(ox / px, oy / px), textcoords="offset points",
+                                 ha="left", va="bottom", fontsize=LABEL_FONT_PT,
+                                 arrowprops=arrow))
+    return notes
 
 
 def save_mission_map(path: str, trajectory, points, survivors, metric: bool = True) -> None:
