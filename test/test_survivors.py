@@ -372,6 +372,29 @@ def test_foot_point_through_lens_distortion():
     assert np.linalg.norm(wrong.position - foot) > 0.05
 
 
+def test_foot_point_through_a_fisheye_lens():
+    """An equidistant (fisheye) camera: the box the detector saw is in fisheye pixels; with
+    its model named, the foot point is found; read as plumb_bob it is not."""
+    cv2 = pytest.importorskip("cv2")
+    _, G, T_wc, plane = person_scene(3)
+    T_g = np.linalg.inv(G) @ T_wc
+    foot_g = T_g[:3, 3] + 5 * (T_g[:3, :3] @ [0, 0, 1]) - 2.5 * (T_g[:3, :3] @ [1, 0, 0])
+    foot_g[1] = 1.6
+    box, foot = box_of(K, T_wc, G, foot_g)
+    dist = np.array([0.05, -0.02, 0.004, -0.001])
+    bottom = np.array([0.5 * (box[0] + box[2]), box[3]])
+    ray = np.linalg.solve(K, np.array([bottom[0], bottom[1], 1.0]))
+    d_uv = cv2.fisheye.distortPoints(ray[:2].reshape(1, 1, 2), K, dist).reshape(2)
+    w = 0.5 * (box[2] - box[0])
+    dbox = (d_uv[0] - w, box[1], d_uv[0] + w, d_uv[1], 0.9)
+    got = place_person(dbox, K, T_wc, plane, image_size=SIZE, dist=dist,
+                       dist_model="equidistant")
+    assert got is not None and got.method == GROUND
+    assert np.linalg.norm(got.position - foot) < 0.01
+    wrong = place_person(dbox, K, T_wc, plane, image_size=SIZE, dist=dist)   # read as plumb_bob
+    assert wrong is None or np.linalg.norm(wrong.position - foot) > 0.05
+
+
 def body_points(rng, G, foot_g, n=40, half_width=0.25, height=1.7):
     """Points on a fronto-parallel patch of the person's body (a camera with no pitch)."""
     pts = np.stack([foot_g[0] + rng.uniform(-half_width, half_width, n),

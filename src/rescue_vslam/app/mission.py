@@ -139,7 +139,8 @@ def run_mission(source: str, calib: str, out_dir="out/mission",
                     floor = view.plane_for(T_wc)
                     for k, det in enumerate(detections):
                         placed = place_person((det.x1, det.y1, det.x2, det.y2), K, T_wc, floor,
-                                              view.points, (width, height), dist=dist)
+                                              view.points, (width, height), dist=dist,
+                                              dist_model=camera.model)
                         if placed is not None:
                             sightings.append(Sighting.from_placement(placed, det.confidence))
                             placed_of.append(k)

@@ -68,13 +68,15 @@ def spread(items: Sequence, most: int) -> List:
 class LiveSurvivors:
     """Person boxes of posed images -> survivors (see the module's doc).
 
-    ``K`` (3x3) and ``dist`` (OpenCV k1 k2 p1 p2 [k3], or None) are the intrinsics of the
-    images the boxes come from; ``tracker`` a configured SurvivorTracker (default: the
+    ``K`` (3x3), ``dist`` (or None) and its lens model ``dist_model`` (``plumb_bob``,
+    ``rational_polynomial``, ``equidistant``) are the intrinsics of the images the boxes
+    come from; ``tracker`` a configured SurvivorTracker (default: the
     library's defaults)."""
 
     def __init__(self, K: np.ndarray, dist=None, tracker: Optional[SurvivorTracker] = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, dist_model: Optional[str] = "plumb_bob") -> None:
         self.K = np.asarray(K, dtype=np.float64).reshape(3, 3)
+        self.dist_model = dist_model
         self.dist = None if dist is None or not np.any(np.abs(np.asarray(dist)) > 0) else \
             np.asarray(dist, dtype=np.float64)
         self.tracker = tracker or SurvivorTracker()
@@ -110,7 +112,7 @@ class LiveSurvivors:
         sightings, placed_of = [], []
         for k, box in enumerate(boxes):
             placed = place_person(box[:4], self.K, T, self.plane, self.points, image_size,
-                                  dist=self.dist)
+                                  dist=self.dist, dist_model=self.dist_model)
             if placed is not None:
                 conf = float(box[4]) if len(box) > 4 else 1.0
                 sightings.append(Sighting.from_placement(placed, conf))

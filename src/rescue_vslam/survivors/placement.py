@@ -15,7 +15,9 @@ grows with the square of the range on the ground), or from the spread of the clu
 depths (at least ``depth_sigma_rel`` of the depth).
 
 Boxes are (x1, y1, x2, y2[, confidence]) in the pixels of the image the detector saw; with
-``dist`` (OpenCV k1 k2 p1 p2 [k3]) they are undistorted first. Poses: ``T_wc`` camera-to-world.
+``dist`` they are undistorted first, by the lens model ``dist_model`` (ROS's names, as
+:mod:`rescue_vslam.slam.camera` reads them: ``plumb_bob`` k1 k2 p1 p2 [k3], the default;
+``rational_polynomial``; ``equidistant``, the fisheye k1..k4). Poses: ``T_wc`` camera-to-world.
 """
 
 from typing import NamedTuple, Optional, Sequence, Tuple
@@ -40,15 +42,16 @@ class Placement(NamedTuple):
     sigma: float = 0.0
 
 
-def _undistort(pixels: np.ndarray, K: np.ndarray, dist) -> np.ndarray:
+def _undistort(pixels: np.ndarray, K: np.ndarray, dist, model: Optional[str] = "plumb_bob"
+               ) -> np.ndarray:
     uv = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     if dist is None or not np.any(np.abs(np.asarray(dist, dtype=np.float64)) > 0):
         return uv
-    import cv2
-    out = cv2.undistortPointsIter(uv.reshape(-1, 1, 2), K, np.asarray(dist, dtype=np.float64),
-                                  None, K,
-                                  (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-9))
-    return out.reshape(-1, 2)
+    from rescue_vslam.slam.camera import PinholeCamera
+    K = np.asarray(K, dtype=np.float64)
+    lens = PinholeCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], dist=np.asarray(dist, np.float64),
+                         model=model)
+    return lens.undistort(uv)
 
 
 def _ray(K: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -138,7 +141,7 @@ def _cluster_depth(box_ideal, K, T_wc, map_points, min_points, gap_rel, min_dept
 def place_person(box: Sequence[float], K: np.ndarray, T_wc: np.ndarray,
                  plane: Optional[GroundPlane] = None, map_points: Optional[np.ndarray] = None,
                  image_size: Optional[Tuple[int, int]] = None, dist=None,
-                 edge_margin: float = 4.0, max_range: Optional[float] = None,
+                 dist_model: Optional[str] = "plumb_bob", edge_margin: float = 4.0, max_range: Optional[float] = None,
                  range_heights: float = 25.0, min_points: int = 5, gap_rel: float = 0.15,
                  pixel_sigma: float = 2.0, depth_sigma_rel: float = 0.05
                  ) -> Optional[Placement]:
@@ -154,7 +157,7 @@ def place_person(box: Sequence[float], K: np.ndarray, T_wc: np.ndarray,
     x1, y1, x2, y2 = [float(b) for b in box[:4]]
     corners = _undistort(np.array([[x1, y1], [x2, y1], [x1, y2], [x2, y2],
                                    [0.5 * (x1 + x2), y2], [0.5 * (x1 + x2), 0.5 * (y1 + y2)]]),
-                         K, dist)
+                         K, dist, dist_model)
     bottom, centre = corners[4], corners[5]
     limit = _default_range(plane, c, max_range, range_heights)
     visible = feet_visible(box, None if image_size is None else image_size[1], edge_margin)
