@@ -3,7 +3,6 @@ disk leaves whole CSV rows and one line saying what was saved, stop signals end 
 writes what it did, an earlier run's outputs are never destroyed without --overwrite, and a
 bad video is one line on stderr."""
 
-import csv
 import errno
 import os
 import re
@@ -18,41 +17,13 @@ import numpy as np
 import pytest
 
 from lib_helpers import ROOT, SHARED, cli_env
+from output_checks import read_csv, textured, video_frames
 from rescue_vslam.errors import InputError
 from rescue_vslam.io import outputs
 from rescue_vslam.io.outputs import (CSV_HEADER, AnnotatedVideo, OutputDir, RecommendationCsv,
                                      reference_indices)
 
 KITTI = os.path.join(SHARED, "data", "kitti06_0000_0050")
-
-
-def textured(width, height, index):
-    rng = np.random.default_rng(0)
-    base = cv2.GaussianBlur(rng.integers(0, 255, (height, width, 3), dtype=np.uint8), (7, 7), 2)
-    frame = np.roll(base, index * 5, axis=1).copy()
-    cv2.putText(frame, str(index), (20, height // 2), cv2.FONT_HERSHEY_SIMPLEX, 2,
-                (255, 255, 255), 4)
-    return frame
-
-
-def video_frames(path):
-    capture = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
-    count, size = 0, None
-    while capture.isOpened():
-        ok, frame = capture.read()
-        if not ok:
-            break
-        size = size or (frame.shape[1], frame.shape[0])
-        count += 1
-    capture.release()
-    return count, size
-
-
-def read_csv(path):
-    with open(path, newline="") as handle:
-        text = handle.read()
-    rows = list(csv.reader(text.splitlines()))
-    return text, rows[0], rows[1:]
 
 
 def cli(*args, **kwargs):

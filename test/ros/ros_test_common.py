@@ -3,6 +3,7 @@
 import os
 import socket
 import subprocess
+import sys
 import threading
 import time
 
@@ -12,6 +13,9 @@ from std_msgs.msg import Header
 HERE = os.path.dirname(os.path.realpath(__file__))
 PACKAGE_ROOT = os.path.dirname(os.path.dirname(HERE))
 SCRIPTS = os.path.join(PACKAGE_ROOT, "scripts")
+# test/ itself: the checks shared with the pytest tests (output_checks)
+if os.path.dirname(HERE) not in sys.path:
+    sys.path.append(os.path.dirname(HERE))
 # the shared data: $RESCUE_SHARED_DATA, else $RESCUE_SHARED/data (./rescue exports it), else
 # ../shared/data beside the checkout
 SHARED_DATA = os.environ.get("RESCUE_SHARED_DATA") or os.path.join(

@@ -11,7 +11,6 @@ occupancy, all with the image's stamp), and stopped in the ways a robot stops it
 - SIGHUP (an ssh session that drops): finished like SIGTERM.
 """
 
-import csv
 import hashlib
 import os
 import shutil
@@ -32,6 +31,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header, UInt32
 
 import ros_test_common as common
+from output_checks import read_csv, textured, video_frames
 from rescue_vslam.detection.detector import Detection
 from rescue_vslam.io.outputs import CSV_HEADER
 from rescue_vslam.msg import DetectionArray, RecommendationArray
@@ -41,37 +41,6 @@ from rescue_vslam.planning.plan import plan_frame
 from rescue_vslam_ros import conversions, images
 
 RATE_HZ = 20.0
-
-
-def textured(width, height, index, seed=0):
-    """A frame that compresses like a camera's (blurred noise), moved and numbered per frame."""
-    rng = np.random.default_rng(seed)
-    base = cv2.GaussianBlur(rng.integers(0, 255, (height, width, 3), dtype=np.uint8), (7, 7), 2)
-    frame = np.roll(base, index * 5, axis=1).copy()
-    cv2.putText(frame, str(index), (20, height // 2), cv2.FONT_HERSHEY_SIMPLEX, 2,
-                (255, 255, 255), 4)
-    return frame
-
-
-def video_frames(path):
-    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")   # (a killed file's last cluster)
-    capture = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
-    count, size = 0, None
-    while capture.isOpened():
-        ok, frame = capture.read()
-        if not ok:
-            break
-        size = size or (frame.shape[1], frame.shape[0])
-        count += 1
-    capture.release()
-    return count, size
-
-
-def csv_rows(path):
-    with open(path, newline="") as handle:
-        text = handle.read()
-    rows = list(csv.reader(text.splitlines()))
-    return text, rows[0], rows[1:]
 
 
 def digest(folder):
@@ -218,7 +187,7 @@ class RecorderTest(unittest.TestCase):
         folder = self.run_folder(before)
         self.__class__.killed = (folder, digest(folder))
         self.assertEqual(os.path.realpath(os.path.join(self.out, "latest")), folder)
-        text, header, rows = csv_rows(os.path.join(folder, "recommendations.csv"))
+        text, header, rows = read_csv(os.path.join(folder, "recommendations.csv"))
         self.assertEqual(header, CSV_HEADER)
         self.assertTrue(text.endswith("\n"))
         self.assertTrue(all(len(r) == len(CSV_HEADER) for r in rows))     # whole rows only
@@ -258,7 +227,7 @@ class RecorderTest(unittest.TestCase):
         second = video_frames(os.path.join(folder, "annotated-001.mp4"))
         self.assertEqual(first, (15, (960, 360)))
         self.assertEqual(second, (15, (640, 240)))
-        _, _, rows = csv_rows(os.path.join(folder, "recommendations.csv"))
+        _, _, rows = read_csv(os.path.join(folder, "recommendations.csv"))
         self.assertEqual(sorted(set(int(r[0]) for r in rows)), list(range(30)))
         log = self.log_text("rec_term")
         self.assertIn("new video segment", log)
