@@ -129,11 +129,48 @@ class FakeCapture(object):
 def test_device_waits_for_frames(monkeypatch):
     monkeypatch.setattr(media.cv2, "VideoCapture", FakeCapture)
     waits = []
-    source = media.open_frames("2", max_frames=3, colour="grey", on_no_frame=lambda: waits.append(1))
+    source = media.open_frames("2", max_frames=3, colour="grey", wait=waits.append)
     assert isinstance(source, media.DeviceSource) and source.kind == "device"
     assert (source.fps, source.size, source.expected_count) == (30.0, (64, 40), 0)
     frames = list(source)
     assert len(frames) == 3 and len(waits) == 3 and frames[0].shape == (40, 64)
+
+
+class UnpluggedCapture(FakeCapture):
+    """A camera that delivers 4 frames, is unplugged (reads fail; the next 2 opens fail), then
+    is back and delivers again."""
+    opens = 0
+    reads_total = 0
+
+    def __init__(self, device):
+        UnpluggedCapture.opens += 1
+        self.open_ok = UnpluggedCapture.opens not in (2, 3)
+
+    def isOpened(self):
+        return self.open_ok
+
+    def read(self):
+        UnpluggedCapture.reads_total += 1
+        n = UnpluggedCapture.reads_total
+        if 5 <= n < 20 and UnpluggedCapture.opens == 1:
+            return False, None                   # unplugged
+        return True, picture(n)
+
+
+def test_an_unplugged_device_is_reopened_and_the_frames_go_on(monkeypatch, capsys):
+    """The CLI's device source survives an unplug: 10 frames come, with one warning for the
+    outage, one line when frames are back, and waits that back off (0.5 s doubling)."""
+    monkeypatch.setattr(media.cv2, "VideoCapture", UnpluggedCapture)
+    UnpluggedCapture.opens, UnpluggedCapture.reads_total = 0, 0
+    waits = []
+    source = media.open_frames("0", max_frames=10, wait=waits.append)
+    frames = list(source)
+    assert len(frames) == 10 and frames[0].shape == (40, 64, 3)
+    assert UnpluggedCapture.opens == 4                    # the first, two failed, one that works
+    err = capsys.readouterr().err
+    assert err.count("warning: camera device 0: no frame in 5 reads") == 1
+    assert err.count("camera device 0: frames again") == 1
+    assert [w for w in waits if w >= 0.5] == [0.5, 1.0, 2.0]    # back-off before each reopen
 
 
 @pytest.mark.parametrize("case,words", [

@@ -265,55 +265,68 @@ class VideoSource(FrameSource):
         self.capture.release()
 
 
-def _wait_a_moment() -> None:
-    time.sleep(0.1)
-
-
 class DeviceSource(FrameSource):
     """A live V4L2 camera (an index, or a /dev/videoN path), at its own fps (30 when it reports
-    none). It never ends by itself before ``max_frames``: a failed read calls ``on_no_frame``
-    (default: wait 0.1 s) and tries again. The size is that of the first frame delivered
-    (asked for with ``width``/``height`` when non-zero)."""
+    none), through :class:`~rescue_vslam.io.device.ReopeningDevice`: it never ends by itself
+    before ``max_frames``, and an unplugged camera is reopened with back-off until it delivers
+    again (said once per outage on stderr, or to ``warn``). ``wait(seconds)`` is how it waits
+    between reads that failed and between reopens (default: sleep). The size is that of the
+    first frame delivered (asked for with ``width``/``height`` when non-zero); a camera that
+    comes back at another size is an InputError, as any source whose frames change size."""
 
     kind = "device"
 
     def __init__(self, device: Union[int, str], max_frames: Optional[int] = None,
                  colour: str = "bgr", width: int = 0, height: int = 0,
-                 on_no_frame: Optional[Callable[[], None]] = None) -> None:
+                 wait: Optional[Callable[[float], None]] = None,
+                 warn: Optional[Callable[[str], None]] = None) -> None:
+        from rescue_vslam.io.device import ReopeningDevice
         super(DeviceSource, self).__init__(str(device), max_frames, colour)
-        self.capture = cv2.VideoCapture(device)
-        if not self.capture.isOpened():
+        say = warn or _say
+
+        def waiting(seconds: float) -> bool:
+            (wait or time.sleep)(seconds)
+            return False                       # the CLI stops by its signals, not by a flag
+        try:
+            self.device = ReopeningDevice(device, width, height, warn=say,
+                                          info=warn or _tell, wait=waiting)
+        except InputError:
             if isinstance(device, int):
                 raise InputError("camera device %d cannot be opened (/dev/video%d)"
                                  % (device, device))
             raise InputError("camera device cannot be opened: %s" % device)
-        if width:
-            self.capture.set(cv2.CAP_PROP_FRAME_WIDTH, width)
-        if height:
-            self.capture.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
-        fps = self.capture.get(cv2.CAP_PROP_FPS)
-        self.fps = float(fps) if fps and np.isfinite(fps) and 0 < fps < 1000 else DEVICE_FPS
-        self.width = int(self.capture.get(cv2.CAP_PROP_FRAME_WIDTH) or 0)
-        self.height = int(self.capture.get(cv2.CAP_PROP_FRAME_HEIGHT) or 0)
-        self.on_no_frame = on_no_frame or _wait_a_moment
+        self.capture = self.device.capture
+        self.fps = self.device.fps if self.device.fps else DEVICE_FPS
+        self.width = int(self.device._get(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height = int(self.device._get(cv2.CAP_PROP_FRAME_HEIGHT))
         self._sized = False
 
     def __iter__(self) -> Iterator[np.ndarray]:
         count = 0
-        while self.max_frames is None or count < self.max_frames:
-            ok, frame = self.capture.read()
-            if not ok or frame is None:
-                self.on_no_frame()
-                continue
+        if self.max_frames is not None and self.max_frames <= 0:
+            return
+        for frame in self.device:
             frame = self._convert(frame)
             if not self._sized:
                 self.height, self.width = frame.shape[:2]
                 self._sized = True
             count += 1
             yield self._checked(frame, "%s#%d" % (self.path, count - 1))
+            if self.max_frames is not None and count >= self.max_frames:
+                return
 
     def close(self) -> None:
-        self.capture.release()
+        self.device.close()
+
+
+def _say(text: str) -> None:
+    import sys
+    print("warning: " + text, file=sys.stderr)
+
+
+def _tell(text: str) -> None:
+    import sys
+    print(text, file=sys.stderr)
 
 
 def is_device(source: str) -> bool:
@@ -328,14 +341,14 @@ def is_device(source: str) -> bool:
 
 def open_frames(source: str, max_frames: Optional[int] = None, colour: str = "bgr",
                 devices: bool = True, width: int = 0, height: int = 0,
-                on_no_frame: Optional[Callable[[], None]] = None) -> FrameSource:
+                wait: Optional[Callable[[float], None]] = None) -> FrameSource:
     """The frames of ``source``: a V4L2 device (an index or /dev/videoN, unless ``devices`` is
     false), a folder of images (sorted by name), else a video file. ``width``, ``height`` and
-    ``on_no_frame`` concern devices only (see DeviceSource)."""
+    ``wait`` concern devices only (see DeviceSource)."""
     text = str(source).strip()
     if devices and is_device(text):
         return DeviceSource(int(text) if text.isdigit() else text, max_frames, colour,
-                            width, height, on_no_frame)
+                            width, height, wait)
     path = os.path.expanduser(text)
     if os.path.isdir(path):
         return ImageFolderSource(path, max_frames, colour)
