@@ -137,3 +137,16 @@ def test_mission_map_labels_cover_no_disc_and_no_other_label():
             assert min(b.x1, o.x1) - max(b.x0, o.x0) <= 0.5 or \
                 min(b.y1, o.y1) - max(b.y0, o.y0) <= 0.5, (labels[i].get_text(),
                                                            labels[j].get_text())
+
+
+def test_mission_map_says_where_the_robot_was_last_seen_when_lost():
+    from rescue_vslam.viz.mission_map import end_label, mission_map_figure
+    import numpy as np
+    trajectory = [(i, 0.1 * i, np.eye(4)) for i in range(204)]
+    assert end_label(trajectory, 204) == ("now", True)
+    assert end_label(trajectory, None) == ("now", True)
+    label, here = end_label(trajectory, 400)
+    assert not here and label == "last pose (frame 203; lost for the last 196 of 400 frames)"
+    fig = mission_map_figure(trajectory, np.zeros((0, 3)), [], frames=400)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert label in legend and "now" not in legend

@@ -186,7 +186,7 @@ def _write_mission_files(out_dir: str, system: SlamSystem, view: MetricView,
     write_survivors_csv(os.path.join(out_dir, "survivors.csv"), survivors)
     from rescue_vslam.viz.mission_map import save_mission_map
     save_mission_map(os.path.join(out_dir, "mission_map.png"), traj, points, survivors,
-                     metric=metric)
+                     metric=metric, frames=n)
     status = system.status()
     return {"frames": n, "keyframes": status.keyframes, "points": int(len(points)),
             "loops": status.loop_closures, "survivors": len(survivors), "scale": s,

@@ -1,11 +1,12 @@
 """mission_map.png: the mission seen from above, for an operator at a glance: the map points
 standing above the floor (grey: walls and objects), the camera's trajectory (start and end
-marked), and every survivor as a disc with its id and best confidence (red: moving). The
+marked: "now" when the last frame had a pose, else "last pose" with the frames it has been
+lost for), and every survivor as a disc with its id and best confidence (red: moving). The
 x-z plane of the trajectory's frame is the floor (x right, z forward, so "up" on the picture
 is the first camera's forward); metres when the mission is metric."""
 
 import io
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -14,8 +15,19 @@ from rescue_vslam.io.outputs import atomic_write_bytes
 MAX_POINTS = 20000
 
 
+def end_label(trajectory: Sequence[Tuple[int, float, np.ndarray]],
+              frames: Optional[int] = None) -> Tuple[str, bool]:
+    """The legend of the trajectory's end, and whether the robot is there now: "now" when the
+    run's last frame (of ``frames``; None: unknown) had a pose, else where it was last seen."""
+    if not trajectory or frames is None or trajectory[-1][0] >= frames - 1:
+        return "now", True
+    last = int(trajectory[-1][0])
+    return "last pose (frame %d; lost for the last %d of %d frames)" % (
+        last, frames - 1 - last, frames), False
+
+
 def mission_map_figure(trajectory: Sequence[Tuple[int, float, np.ndarray]], points: np.ndarray,
-                       survivors: Sequence, metric: bool = True):
+                       survivors: Sequence, metric: bool = True, frames: Optional[int] = None):
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     fig = Figure(figsize=(8, 8), dpi=100)
@@ -38,7 +50,9 @@ def mission_map_figure(trajectory: Sequence[Tuple[int, float, np.ndarray]], poin
     if len(xyz):
         ax.plot(xyz[:, 0], xyz[:, 2], "-", c="tab:blue", lw=2, label="robot")
         ax.plot(xyz[0, 0], xyz[0, 2], "o", c="tab:green", ms=9, label="start")
-        ax.plot(xyz[-1, 0], xyz[-1, 2], "s", c="tab:blue", ms=9, label="now")
+        label, here = end_label(trajectory, frames)
+        ax.plot(xyz[-1, 0], xyz[-1, 2], "s", c="tab:blue" if here else "white", mec="tab:blue",
+                mew=2, ms=9, label=label)
     for s in survivors:
         colour = "tab:red" if s.moving else "tab:orange"
         ax.plot(s.position[0], s.position[2], "o", ms=DISC_PT, c=colour, mec="k", alpha=0.85)
@@ -122,8 +136,9 @@ def place_labels(fig, ax, survivors) -> list:
     return notes
 
 
-def save_mission_map(path: str, trajectory, points, survivors, metric: bool = True) -> None:
-    fig = mission_map_figure(trajectory, points, survivors, metric)
+def save_mission_map(path: str, trajectory, points, survivors, metric: bool = True,
+                     frames: Optional[int] = None) -> None:
+    fig = mission_map_figure(trajectory, points, survivors, metric, frames)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     atomic_write_bytes(path, buffer.getvalue())
