@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """./rescue bench: every benchmark, each figure beside a baseline measured in the same run.
 
-Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros,survivors,soak``
+Writes out/bench/results.json and prints a table. ``--only planning,detector,video,slam,ros,survivors,soak,evalset``
 runs a subset; ``--quick`` shrinks the workloads (for a smoke run); ``--frames N`` sets the soak's
 length (default 5000 frames per source).
 """
@@ -26,7 +26,7 @@ from rescue_vslam.detection.detector import make_detection
 from rescue_vslam.planning.astar import astar, cost_field, path_cost
 from rescue_vslam.planning.plan import plan_frame
 
-SECTIONS = ("planning", "detector", "video", "slam", "ros", "survivors", "soak")
+SECTIONS = ("planning", "detector", "video", "slam", "ros", "survivors", "soak", "evalset")
 
 
 def timed(fn, *args):
@@ -262,6 +262,9 @@ def print_table(results):
     if "soak" in results and "sources" in results["soak"]:
         from bench.soak_bench import print_table as soak_table
         soak_table(results["soak"])
+    if "evalset" in results and "rows" in results["evalset"]:
+        from bench.evalset_bench import print_table as evalset_table
+        evalset_table(results["evalset"])
 
 
 def write_json_atomic(path, data):
@@ -303,7 +306,7 @@ def main(argv=None):
     if "video" in sections:
         print("video-mode benchmark ...", file=sys.stderr)
         results["video"] = bench_video(20 if quick else 200, os.path.join(args.out, "video"))
-    for name in ("slam", "ros", "survivors", "soak"):
+    for name in ("slam", "ros", "survivors", "soak", "evalset"):
         if name in sections:
             try:
                 module = importlib.import_module("bench.%s_bench" % name)
@@ -311,7 +314,7 @@ def main(argv=None):
                 results[name] = {"skipped": "bench/%s_bench.py not importable: %s" % (name, exc)}
                 continue
             print("%s benchmark ..." % name, file=sys.stderr)
-            if name == "survivors":
+            if name in ("survivors", "evalset"):
                 module.run(results, quick=quick)
             elif name == "soak":
                 module.run(results, quick=quick, frames=args.frames)
