@@ -107,6 +107,7 @@ def run_orb(folder: str, fps: float, max_frames: Optional[int], why_not: Optiona
     row.update(fps=d["frames"] / d["track_s"] if d["track_s"] > 0 else float("nan"),
                tracking_ok_pct=100.0 * ok / max(1, d["frames"]),
                maps_created=d["maps_created"], fail_to_track_local_map=d["fail_to_track_local_map"],
+               trajectory_saved=bool(d.get("saved", True)), exit_code=d.get("exit_code", 0),
                lost_frames=_lost_frames(d["frames"], d["poses"]))
     return row
 

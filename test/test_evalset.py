@@ -209,3 +209,21 @@ def test_the_bench_names_an_unknown_sequence_in_one_line(capsys):
     assert eb.main(["--only", "road_c90,nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: unknown evalset sequence 'nope'")
+
+
+def test_what_orbslam3_wrote_before_dying_is_kept(monkeypatch, tmp_path):
+    """ORB-SLAM3 segfaults saving a map without keyframes (seen on road_c90_dusk): the
+    runner writes its per-frame record first, and run() keeps it with the exit code."""
+    import sys
+    fake = tmp_path / "runner.py"
+    fake.write_text("import json, sys\n"
+                    "out = sys.argv[6]\n"
+                    "json.dump({'frames': 3, 'track_s': 0.5, 'setup_s': 0.1, 'states': ['OK'] * 3,\n"
+                    "           'poses': {'1': [0, 0, 1, 0, 0, 0, 1]}, 'saved': False}, open(out, 'w'))\n"
+                    "print('Fail to track local map!')\n"
+                    "sys.exit(3)\n")
+    monkeypatch.setattr(orbslam3, "RUNNER", str(fake))
+    monkeypatch.setattr(orbslam3, "venv_python", lambda: sys.executable)
+    got = orbslam3.run(str(tmp_path), np.eye(3), (10, 10), 10.0)
+    assert got["exit_code"] == 3 and got["frames"] == 3 and got["fail_to_track_local_map"] == 1
+    assert list(got["poses"]) == [1] and np.allclose(got["poses"][1][:3, 3], [0, 0, 1])

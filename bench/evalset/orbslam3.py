@@ -112,11 +112,13 @@ def run(folder: str, K: np.ndarray, size, fps: float, max_frames: int = 0,
         except OSError as exc:
             return {"skipped": "cannot start ORB-SLAM3's python %s: %s" % (venv_python(), exc)}
         text = proc.stdout.decode(errors="replace")
-        if proc.returncode != 0 or not os.path.isfile(out):
+        if not os.path.isfile(out):
             last = [l for l in text.strip().splitlines() if l.strip()][-1:] or ["no output"]
             return {"skipped": "ORB-SLAM3 failed (exit %d): %s" % (proc.returncode, last[0])}
         with open(out) as handle:
             data = json.load(handle)
+        # it tracked every frame and died after: saving an empty map, or shutting down
+        data["exit_code"] = proc.returncode
     data["poses"] = {int(k): quaternion_pose(v) for k, v in data["poses"].items()}
     data["fail_to_track_local_map"] = text.count("Fail to track local map")
     data["maps_created"] = text.count("New Map created")

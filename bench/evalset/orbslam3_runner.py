@@ -14,9 +14,15 @@ import sys
 import time
 
 
+def _write(path, data):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as handle:
+        json.dump(data, handle)
+    os.replace(tmp, path)
+
+
 def main(argv):
     folder, vocab, settings, fps, max_frames, out = argv
-    import numpy as np
     import cv2
     import pyorbslam3 as pos
     fps, max_frames = float(fps), int(max_frames)
@@ -35,20 +41,21 @@ def main(argv):
         t_track += time.perf_counter() - t
         states.append(str(r.state))
         valid += bool(r.pose_valid)
+    result = {"frames": len(images), "track_s": t_track, "setup_s": setup_s,
+              "pose_valid_frames": valid, "poses": {}, "states": states, "saved": False}
+    _write(out, result)          # kept if ORB-SLAM3 dies saving (it does on an empty map)
     traj = out + ".euroc.txt"
     slam.save_trajectory_euroc(traj)
-    slam.shutdown()
-    poses = {}
     if os.path.isfile(traj):
         for line in open(traj):
             v = line.split()
             if len(v) < 8 or line.startswith("#"):
                 continue
             k = int(round(float(v[0]) * 1e-9 * fps))
-            poses[k] = [float(x) for x in v[1:8]]    # tx ty tz qx qy qz qw
-    with open(out, "w") as handle:
-        json.dump({"frames": len(images), "track_s": t_track, "setup_s": setup_s,
-                   "pose_valid_frames": valid, "poses": poses, "states": states}, handle)
+            result["poses"][k] = [float(x) for x in v[1:8]]    # tx ty tz qx qy qz qw
+    result["saved"] = True
+    _write(out, result)
+    slam.shutdown()
     return 0
 
 

@@ -125,29 +125,32 @@ def is_current(e: Entry, cache: str = CACHE) -> bool:
         return False
 
 
-def write_sequence(e: Entry, out_dir: str, frames: Optional[int] = None) -> dict:
-    """Render ``e`` (its first ``frames`` frames) into ``out_dir`` (made or replaced)."""
+def write_sequence(e: Entry, out_dir: str, frames: Optional[int] = None, first: int = 0) -> dict:
+    """Render ``e`` (``frames`` frames from frame ``first``; all by default) into ``out_dir``
+    (made or replaced). A part keeps the whole sequence's poses (the truth of its frames)."""
     t0 = time.perf_counter()
     b = build(e)
-    n = b.frames if frames is None else min(frames, b.frames)
+    if not 0 <= first < b.frames:
+        raise ValueError("%s has %d frames, no frame %d" % (e.name, b.frames, first))
+    n = b.frames - first if frames is None else min(frames, b.frames - first)
     parent = os.path.dirname(os.path.abspath(out_dir))
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=".%s." % os.path.basename(out_dir), dir=parent)
     try:
         os.makedirs(os.path.join(tmp, "image_l"))
         for k in range(n):
-            cv2.imwrite(os.path.join(tmp, "image_l", "%06d.png" % k), b.render(k),
+            cv2.imwrite(os.path.join(tmp, "image_l", "%06d.png" % k), b.render(first + k),
                         [cv2.IMWRITE_PNG_COMPRESSION, 1])
         P0 = np.hstack([b.K, np.zeros((3, 1))])
         with open(os.path.join(tmp, "calib.txt"), "w") as handle:
             handle.write("P0: " + " ".join("%.12e" % v for v in P0.ravel()) + "\n")
         with open(os.path.join(tmp, "poses.txt"), "w") as handle:
-            for T in b.poses[:n]:
+            for T in b.poses[first:first + n]:
                 handle.write(" ".join("%.9e" % v for v in T[:3].ravel()) + "\n")
         info = {"name": e.name, "family": e.family, "spec": e.spec._asdict(),
-                "stamp": stamp(e), "frames": n, "fps": b.fps,
-                "path_length_m": road.path_length(b.poses[:n]),
-                "turn_deg": road.total_turn_deg(b.poses[:n]),
+                "stamp": stamp(e), "frames": n, "first": first, "fps": b.fps,
+                "path_length_m": road.path_length(b.poses[first:first + n]),
+                "turn_deg": road.total_turn_deg(b.poses[first:first + n]),
                 "render_s": round(time.perf_counter() - t0, 2)}
         with open(os.path.join(tmp, "sequence.json"), "w") as handle:
             json.dump(info, handle, indent=1, sort_keys=True)
