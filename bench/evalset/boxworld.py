@@ -13,17 +13,16 @@ from typing import List, NamedTuple, Optional, Tuple
 import cv2
 import numpy as np
 
+from rescue_vslam.scenario.people import Camera as _ScenarioCamera
+
 LEVELS = 4
 NEAR = 0.1
 
 
-class Camera(NamedTuple):
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
+class Camera(_ScenarioCamera):
+    """The rescue scenario's pinhole camera (fx, fy, cx, cy, width, height), with its K."""
+
+    __slots__ = ()
 
     @property
     def K(self) -> np.ndarray:
