@@ -195,45 +195,89 @@ def idf_over(vocab: Vocabulary, descriptor_sets: List[np.ndarray]) -> np.ndarray
 
 
 class KeyframeDatabase:
-    """Inverted file: word -> keyframes holding it."""
+    """Inverted file: which keyframes hold each word, as a keyframe x word table of booleans
+    (a query counts every keyframe's shared words in one gather instead of walking the word
+    lists), and each keyframe's BoW vector, also kept as arrays for scoring."""
 
     def __init__(self, vocabulary: Vocabulary) -> None:
         self.vocabulary = vocabulary
-        self.inverted = {}  # type: Dict[int, set]
         self.vectors = {}  # type: Dict[int, Dict[int, float]]
         self.last_query_scored = 0
+        self._arrays = {}  # type: Dict[int, Tuple[np.ndarray, np.ndarray]]  # words, weights
+        self._row = {}  # type: Dict[int, int]  # keyframe id -> row of the table
+        self._free = []  # type: List[int]
+        self._ids = np.full(16, -1, dtype=np.int64)  # row -> keyframe id (-1: free)
+        self._holds = np.zeros((16, len(vocabulary)), dtype=bool)  # row, word -> held
 
     def add(self, kf_id: int, bow: Dict[int, float]) -> None:
+        if kf_id in self._row:
+            self.erase(kf_id)
         self.vectors[kf_id] = bow
-        for w in bow:
-            self.inverted.setdefault(w, set()).add(kf_id)
+        words = np.fromiter(bow.keys(), dtype=np.int64, count=len(bow))
+        self._arrays[kf_id] = (words, np.fromiter(bow.values(), dtype=np.float64,
+                                                  count=len(bow)))
+        if not self._free:
+            n = len(self._ids)
+            self._ids = np.r_[self._ids, np.full(n, -1, dtype=np.int64)]
+            self._holds = np.r_[self._holds, np.zeros_like(self._holds)]
+            self._free = list(range(2 * n - 1, n - 1, -1))
+        row = self._free.pop()
+        self._row[kf_id] = row
+        self._ids[row] = kf_id
+        self._holds[row, words] = True
 
     def erase(self, kf_id: int) -> None:
-        bow = self.vectors.pop(kf_id, None)
-        if bow:
-            for w in bow:
-                self.inverted.get(w, set()).discard(kf_id)
+        self.vectors.pop(kf_id, None)
+        self._arrays.pop(kf_id, None)
+        row = self._row.pop(kf_id, None)
+        if row is not None:
+            self._holds[row] = False
+            self._ids[row] = -1
+            self._free.append(row)
 
     def __len__(self) -> int:
         return len(self.vectors)
 
+    def score(self, bow: Dict[int, float], words: np.ndarray, weights: np.ndarray,
+              kf_id: int) -> float:
+        """``Vocabulary.score(bow, self.vectors[kf_id])`` to the last bit (the same terms,
+        summed in the same order), on arrays: ``words`` and ``weights`` are ``bow``'s."""
+        other_w, other_v = self._arrays[kf_id]
+        a_w, a_v, b_w, b_v = words, weights, other_w, other_v
+        if len(a_w) > len(b_w):
+            a_w, a_v, b_w, b_v = b_w, b_v, a_w, a_v
+        dense = np.zeros(len(self.vocabulary))
+        held = np.zeros(len(self.vocabulary), dtype=bool)
+        dense[b_w] = b_v
+        held[b_w] = True
+        shared = held[a_w]
+        va, vb = a_v[shared], dense[a_w[shared]]
+        if len(va) == 0:
+            return 0.0
+        terms = np.abs(va) + np.abs(vb) - np.abs(va - vb)
+        return float(np.add.accumulate(terms)[-1]) / 2.0  # summed one by one, as the loop
+
     def query(self, bow: Dict[int, float], exclude: Iterable[int] = (), min_score: float = 0.0,
               max_results: int = 10) -> List[Tuple[int, float]]:
         """Keyframes sharing words with ``bow``, best first, as (kf_id, score)."""
+        words = np.fromiter(bow.keys(), dtype=np.int64, count=len(bow))
+        weights = np.fromiter(bow.values(), dtype=np.float64, count=len(bow))
+        shared = np.count_nonzero(self._holds[:, words], axis=1)
+        shared[self._ids < 0] = 0
         exclude = set(exclude)
-        shared = {}  # type: Dict[int, int]
-        for w in bow:
-            for kf_id in self.inverted.get(w, ()):
-                if kf_id not in exclude:
-                    shared[kf_id] = shared.get(kf_id, 0) + 1
-        if not shared:
+        if exclude:
+            for kf_id in exclude:
+                row = self._row.get(kf_id)
+                if row is not None:
+                    shared[row] = 0
+        if not shared.any():
             self.last_query_scored = 0
             return []
         # like DBoW2: only score keyframes with at least 80 % of the best word overlap
-        best = max(shared.values())
-        cand = [k for k, c in shared.items() if c >= 0.8 * best]
+        best = int(shared.max())
+        cand = self._ids[np.flatnonzero((shared > 0) & (shared >= 0.8 * best))].tolist()
         self.last_query_scored = len(cand)
-        scored = [(k, Vocabulary.score(bow, self.vectors[k])) for k in cand]
+        scored = [(k, self.score(bow, words, weights, k)) for k in cand]
         scored = [ks for ks in scored if ks[1] >= min_score]
         scored.sort(key=lambda ks: (-ks[1], ks[0]))
         return scored[:max_results]

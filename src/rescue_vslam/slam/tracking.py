@@ -91,6 +91,42 @@ def search_by_projection(frame: Frame, pids: np.ndarray, mp: Map, T_cw: np.ndarr
     return pids[vis[pi[keep]]], ki[keep], len(vis)
 
 
+class PointNeighbours:
+    """The two nearest keypoints of one frame, by descriptor, of map points, each point's
+    computed once: relocalisation tries up to six keyframes on a frame and they share most of
+    their points. Each point's pair depends only on its descriptor and the frame's (OpenCV's
+    brute-force k-nearest search is row by row, ties to the lower keypoint index), so
+    :meth:`match` gives exactly ``match_knn_ratio(desc[pids], frame.desc, ratio, max_dist,
+    mutual=False)``. Valid while the points' descriptors do not change (one frame's
+    tracking)."""
+
+    def __init__(self, frame: Frame, desc: np.ndarray) -> None:
+        self.frame = frame
+        self.desc = desc  # the map's descriptor array, indexed by point id
+        self.row = np.full(len(desc), -1, dtype=np.int64)  # point id -> row below
+        self.nn = np.zeros((0, 2), dtype=np.int64)   # the two nearest keypoints
+        self.dist = np.zeros((0, 2), dtype=np.float64)  # their Hamming distances
+
+    def match(self, pids: np.ndarray, ratio: float, max_dist: int) -> np.ndarray:
+        """(M, 2) pairs (index into ``pids``, keypoint) passing the distance and ratio tests,
+        in the order of ``pids``."""
+        train = self.frame.desc
+        if len(pids) < 2 or len(train) < 2:
+            return np.zeros((0, 2), dtype=np.int64)
+        new = np.unique(pids[self.row[pids] < 0])
+        if len(new):
+            d, nn = cv2.batchDistance(np.ascontiguousarray(self.desc[new]), train, cv2.CV_32S,
+                                      normType=cv2.NORM_HAMMING, K=2)
+            self.row[new] = len(self.nn) + np.arange(len(new))
+            self.nn = np.concatenate([self.nn, nn.astype(np.int64)])
+            self.dist = np.concatenate([self.dist, d.astype(np.float64)])
+        rows = self.row[pids]
+        best, second = self.dist[rows, 0], self.dist[rows, 1]
+        ok = (best <= max_dist) & (best < ratio * second)
+        q = np.flatnonzero(ok)
+        return np.c_[q, self.nn[rows[q], 0]].astype(np.int64)
+
+
 class Tracker:
     def __init__(self, camera: PinholeCamera, mp: Map, params, timers) -> None:
         self.camera = camera
@@ -103,6 +139,7 @@ class Tracker:
         self.reference = None  # type: Optional[KeyFrame]
         self.n_inliers = 0
         self.ref_version = -1
+        self._neighbours = None  # type: Optional[PointNeighbours]  # the current frame's
 
     def start_from(self, frame: Frame, first: KeyFrame, second: KeyFrame, n_inliers: int
                    ) -> None:
@@ -292,6 +329,13 @@ class Tracker:
         return T if len(inl) >= p.min_tracked_points else None
 
     # ---- PnP fall-back and relocalisation ----
+    def neighbours(self, frame: Frame) -> PointNeighbours:
+        """The frame's :class:`PointNeighbours` for this map, made on first use in a frame."""
+        nb = self._neighbours
+        if nb is None or nb.frame is not frame or nb.desc is not self.map.desc:
+            nb = self._neighbours = PointNeighbours(frame, self.map.desc)
+        return nb
+
     def pnp_against(self, frame: Frame, kf: KeyFrame, T_guess: Optional[np.ndarray] = None,
                     min_inliers: int = 15):
         mp = self.map
@@ -302,8 +346,8 @@ class Tracker:
         if len(kf_pids) < min_inliers:
             return None
         with self.timers.time("matching"):
-            pairs = match_knn_ratio(mp.desc[kf_pids], frame.desc, self.p.match_ratio,
-                                    self.p.match_max_hamming, mutual=False)
+            pairs = self.neighbours(frame).match(kf_pids, self.p.match_ratio,
+                                                 self.p.match_max_hamming)
         if len(pairs) < min_inliers:
             return None
         pids = kf_pids[pairs[:, 0]]
