@@ -136,6 +136,28 @@ loop_min_score: 0.02        # a number in [0, 1]
 loop_consistency: 2         # an integer >= 1
 # Sim(3) RANSAC inliers to accept a loop
 loop_min_inliers: 30        # an integer >= 6
+# a loop's Sim(3) turning the keyframe less than this (and the next two) is linked. A loop whose
+# Sim(3) turns the current keyframe less than this, shifts it less than
+# loop_consistent_translation and rescales less than loop_consistent_scale agrees with the map:
+# it is linked (the loop side's points fused into the current keyframe's neighbourhood, nothing
+# moved; local and final BA absorb the rest), not corrected. A correction bends the whole map
+# through the pose graph, so it is kept for what a keyframe step (kf_max_rotation_deg,
+# kf_max_translation) does not already leave to the local BA.
+loop_consistent_rotation_deg: 2.0 # a number >= 0
+# ... and shifting its centre less than this share of its median scene depth
+loop_consistent_translation: 0.05 # a number >= 0
+# ... and rescaling by less than this (|log s|)
+loop_consistent_scale: 0.05 # a number >= 0
+# a loop is linked too when the map as it is explains this share of its inliers. Reprojection in
+# both keyframes with no correction against the Sim(3)'s: then the matches cannot tell a
+# correction from none (a Sim(3) fitted to the poor depths of a wall seen from afar), and
+# nothing is moved.
+loop_consistent_inlier_ratio: 0.5 # a number in (0, 1]
+# covisible neighbours that must see the loop where a correction puts them. Each must match
+# loop_min_inliers of the loop side's points at its pose moved by the Sim(3). A correction is
+# then kept only if the whole map's robust reprojection cost (every observation, the fused ones
+# included) is lower after it than before; else it is rolled back and the map restored exactly.
+loop_confirmations: 2       # an integer >= 0
 
 # --- end of a run ---
 # bundle adjustment of all keyframes and points once the run ends

@@ -204,6 +204,33 @@ class SlamParams(Section):
         0.02, "BoW similarity a candidate needs (L1 score, 0..1)", lo=0, hi=1)
     loop_consistency: int = key(2, "consecutive keyframes that must agree on a loop", lo=1)
     loop_min_inliers: int = key(30, "Sim(3) RANSAC inliers to accept a loop", lo=6)
+    loop_consistent_rotation_deg: float = key(
+        2.0, "a loop's Sim(3) turning the keyframe less than this (and the next two) is linked",
+        lo=0,
+        note="A loop whose Sim(3) turns the current keyframe less than this, shifts it less "
+             "than loop_consistent_translation and rescales less than loop_consistent_scale "
+             "agrees with the map: it is linked (the loop side's points fused into the "
+             "current keyframe's neighbourhood, nothing moved; local and final BA absorb the "
+             "rest), not corrected. A correction bends the whole map through the pose graph, "
+             "so it is kept for what a keyframe step (kf_max_rotation_deg, "
+             "kf_max_translation) does not already leave to the local BA.")
+    loop_consistent_translation: float = key(
+        0.05, "... and shifting its centre less than this share of its median scene depth",
+        lo=0)
+    loop_consistent_scale: float = key(
+        0.05, "... and rescaling by less than this (|log s|)", lo=0)
+    loop_consistent_inlier_ratio: float = key(
+        0.5, "a loop is linked too when the map as it is explains this share of its inliers",
+        lo=0, hi=1, lo_open=True,
+        note="Reprojection in both keyframes with no correction against the Sim(3)'s: then "
+             "the matches cannot tell a correction from none (a Sim(3) fitted to the poor "
+             "depths of a wall seen from afar), and nothing is moved.")
+    loop_confirmations: int = key(
+        2, "covisible neighbours that must see the loop where a correction puts them", lo=0,
+        note="Each must match loop_min_inliers of the loop side's points at its pose moved by "
+             "the Sim(3). A correction is then kept only if the whole map's robust "
+             "reprojection cost (every observation, the fused ones included) is lower after "
+             "it than before; else it is rolled back and the map restored exactly.")
 
     final_global_ba: bool = key(
         True, "bundle adjustment of all keyframes and points once the run ends",

@@ -1,17 +1,30 @@
 """Loop closing: place recognition through the BoW keyframe database (inverted file),
 temporal consistency of candidates, geometric verification by a Sim(3) RANSAC on 3D-3D
-matches (Umeyama) with reprojection inliers and guided matching, then correction: the loop's
-Sim(3) applied to the current keyframe's neighbourhood, map-point fusion, a Sim(3) pose-graph
-optimisation of all keyframes (GTSAM) and points moved with their reference keyframes."""
+matches (Umeyama) with reprojection inliers in both keyframes and guided matching; then one
+of:
 
-from typing import List, Optional, Tuple
+- a *link*, when the loop's Sim(3) agrees with the map as it is (a small correction in
+  rotation, in translation for the keyframe's scene depth and in scale), or when the map as
+  it is explains the Sim(3)'s matches about as well (a Sim(3) fitted to the poor depths of a
+  wall seen from afar): the loop side's points are fused into the current keyframe's
+  neighbourhood, nothing moves (local and final BA take it from there);
+- a *correction*, when the Sim(3) is large and confirmed in the current keyframe's
+  covisible neighbours:
+  the Sim(3) applied to the neighbourhood, map-point fusion, a Sim(3) pose-graph optimisation
+  of all keyframes (GTSAM) and points moved with their reference keyframes; then the whole
+  map's robust reprojection cost of every observation is compared with the map before, and
+  the correction rolled back (map restored exactly) when it is higher.
+
+``LoopCloser.stats`` counts each outcome."""
+
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from rescue_vslam.slam.bundle_adjustment import optimise_pose_graph, sim3_matrix, sim3_parts
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import match_knn_ratio
-from rescue_vslam.slam.geometry import camera_centre, inv_T, project, umeyama
+from rescue_vslam.slam.geometry import camera_centre, inv_T, project, rotation_angle_deg, umeyama
 from rescue_vslam.slam.map import KeyFrame, KeyFrameView, Map
 from rescue_vslam.slam.place_recognition import KeyframeDatabase, Vocabulary
 from rescue_vslam.slam.tracking import search_by_projection
@@ -60,6 +73,43 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
     return S, inliers(S)
 
 
+class Sim3Fit(NamedTuple):
+    """How well a loop's Sim(3) explains its matches (:func:`assess_sim3`)."""
+    inliers: np.ndarray           # mask over the matches: chi2(2, 0.99) in both keyframes
+    identity_inliers: np.ndarray  # the same with the map as it is (no correction)
+
+
+def assess_sim3(S: np.ndarray, P_cur: np.ndarray, P_loop: np.ndarray, uv_cur: np.ndarray,
+                uv_loop: np.ndarray, sig_cur: np.ndarray, sig_loop: np.ndarray,
+                T_cur: np.ndarray, T_loop: np.ndarray, K4) -> Sim3Fit:
+    """The matches that S explains, reprojecting the current side's points into the loop
+    keyframe and the loop side's into the current keyframe (errors in units of each keypoint's
+    pyramid scale), and those that the identity explains: the two keyframes' relative pose and
+    points as the map has them now. A Sim(3) fitted 3D-3D to points whose depths are poor (a
+    wall triangulated from afar) can be far from the identity while the identity explains the
+    same matches: then the matches cannot tell a correction from none."""
+
+    def inliers(M: np.ndarray) -> np.ndarray:
+        s, R, t = sim3_parts(M)
+        uv1, z1 = project(s * (P_cur @ R.T) + t, K4, T_loop)
+        si, Ri, ti = sim3_parts(inv_sim3(M))
+        uv2, z2 = project(si * (P_loop @ Ri.T) + ti, K4, T_cur)
+        e1 = np.sum((uv1 - uv_loop) ** 2, axis=1) / np.asarray(sig_loop, float) ** 2
+        e2 = np.sum((uv2 - uv_cur) ** 2, axis=1) / np.asarray(sig_cur, float) ** 2
+        return (z1 > 0) & (z2 > 0) & (e1 < CHI2_LOOP) & (e2 < CHI2_LOOP)
+
+    return Sim3Fit(inliers(S), inliers(np.eye(4)))
+
+
+def sim3_change(S: np.ndarray, T_cw: np.ndarray, depth: float) -> Tuple[float, float, float]:
+    """How far the similarity S moves a keyframe of pose ``T_cw`` and median scene depth
+    ``depth``: (rotation in degrees, its camera centre's shift in units of ``depth``, |log s|)."""
+    s, R, _ = sim3_parts(S)
+    C = camera_centre(T_cw)
+    shift = float(np.linalg.norm((S[:3, :3] @ C + S[:3, 3]) - C)) / max(depth, 1e-12)
+    return rotation_angle_deg(R), shift, abs(float(np.log(s)))
+
+
 def inv_sim3(S: np.ndarray) -> np.ndarray:
     s, R, t = sim3_parts(S)
     return sim3_matrix(1.0 / s, R.T, -(R.T @ t) / s)
@@ -91,6 +141,12 @@ class LoopCloser:
         self.groups = []  # type: List[Tuple[set, int]]
         self.last_loop_kf = -10 ** 9
         self.attempts = 0
+        # verified: candidates whose Sim(3) passed; linked: loops the map agreed with (fused,
+        # nothing moved); unconfirmed: corrections not seen by enough covisible neighbours;
+        # corrected / rolled_back: corrections kept / undone
+        self.stats = {k: 0 for k in ("verified", "linked", "unconfirmed", "corrected",
+                                     "rolled_back")}  # type: Dict[str, int]
+        self.last_costs = None  # type: Optional[Tuple[float, float]]
 
     # ---- detection ----
     def candidates(self, kf: KeyFrame) -> List[KeyFrame]:
@@ -126,7 +182,9 @@ class LoopCloser:
         self.groups = new_groups
         return out
 
-    def verify(self, kf: KeyFrame, cand: KeyFrame) -> Optional[Tuple[np.ndarray, int]]:
+    def verify(self, kf: KeyFrame, cand: KeyFrame) -> Optional["LoopMatch"]:
+        """The loop's Sim(3) between ``kf`` and ``cand``, refined on its inliers'
+        reprojection, with its guided matches; None when too few matches support it."""
         mp, p = self.map, self.p
         i_cur = np.flatnonzero(kf.point_ids >= 0)
         i_loop = np.flatnonzero(cand.point_ids >= 0)
@@ -141,15 +199,28 @@ class LoopCloser:
         S, inl = sim3_ransac(Pc, Pl, kf, ic, cand, il, self.K4, self.rng)
         if S is None or inl.sum() < p.loop_min_inliers:
             return None
+        fit = assess_sim3(S, Pc[inl], Pl[inl], kf.uv[ic[inl]], cand.uv[il[inl]],
+                          kf.sigma[ic[inl]], cand.sigma[il[inl]], kf.T_cw, cand.T_cw, self.K4)
+        n_inl = int(fit.inliers.sum())
+        if n_inl < p.loop_min_inliers:
+            return None
         # guided matching: the loop side's points seen from the corrected current keyframe
+        n_guided = self._guided_matches(kf, cand, S)
+        if n_guided < max(p.loop_min_inliers, n_inl):
+            return None
+        return LoopMatch(cand, S, n_guided, n_inl, int(fit.identity_inliers.sum()))
+
+    def _guided_matches(self, kf: KeyFrame, cand: KeyFrame, S: np.ndarray,
+                        loop_pts: Optional[np.ndarray] = None) -> int:
+        """How many of the loop side's points ``kf`` sees where S puts it."""
+        mp = self.map
         T_corr = se3_in_corrected_world(kf.T_cw, S)
-        loop_pts = self._group_points(cand)
+        if loop_pts is None:
+            loop_pts = self._group_points(cand)
         view = KeyFrameView(kf, np.full(len(kf.uv), -1, dtype=np.int64))
         pids, _, _ = search_by_projection(view, loop_pts, mp, T_corr, self.camera, 6.0, 64,
                                           ratio=0.9)
-        if len(pids) < max(p.loop_min_inliers, int(inl.sum())):
-            return None
-        return S, len(pids)
+        return len(pids)
 
     def _group_points(self, cand: KeyFrame) -> np.ndarray:
         mp = self.map
@@ -157,9 +228,45 @@ class LoopCloser:
         pts = np.unique(np.concatenate([k.valid_points() for k in group]))
         return pts[mp.alive[pts]]
 
+    def _cand_side(self, cand: KeyFrame) -> set:
+        return {cand.id} | set(self.map.covisibility(cand, 15))
+
+    def is_consistent(self, kf: KeyFrame, match: "LoopMatch") -> bool:
+        """Does the loop agree with the map's current relative pose of the two keyframes: a
+        Sim(3) too small to be worth moving the map for, or matches that the map as it is
+        explains in both keyframes about as well as the Sim(3) does (at least
+        ``loop_consistent_inlier_ratio`` of its inliers: the matches cannot tell the two
+        apart, so nothing is moved)?"""
+        p = self.p
+        rot, shift, dscale = sim3_change(match.S, kf.T_cw, self.map.median_depth(kf))
+        if (rot <= p.loop_consistent_rotation_deg and shift <= p.loop_consistent_translation
+                and dscale <= p.loop_consistent_scale):
+            return True
+        return match.identity_inliers >= max(p.loop_min_inliers,
+                                             p.loop_consistent_inlier_ratio * match.inliers)
+
+    def confirmations(self, kf: KeyFrame, cand: KeyFrame, S: np.ndarray) -> int:
+        """Covisible neighbours of ``kf`` (outside the loop side) that see, where S puts them,
+        as many of the loop side's points as a loop needs: each one a keyframe pair that agrees
+        with the loop's Sim(3)."""
+        p = self.p
+        cand_side = self._cand_side(cand)
+        loop_pts = self._group_points(cand)
+        n = 0
+        for other in self.map.best_covisible(kf, 2 * p.loop_confirmations + 2):
+            if other.id in cand_side:
+                continue
+            if self._guided_matches(other, cand, S, loop_pts) >= p.loop_min_inliers:
+                n += 1
+                if n >= p.loop_confirmations:
+                    break
+        return n
+
     def process(self, kf: KeyFrame) -> bool:
-        """Detect and, when verified, close a loop at ``kf``; True when one was closed."""
-        if kf.id - self.last_loop_kf < self.p.loop_min_keyframe_gap // 2:
+        """Detect and, when verified, close a loop at ``kf`` (a link or a correction that was
+        kept); True when one was closed."""
+        p = self.p
+        if kf.id - self.last_loop_kf < p.loop_min_keyframe_gap // 2:
             return False
         with self.timers.time("loop_detection"):
             with self.map.lock:
@@ -168,32 +275,41 @@ class LoopCloser:
                 for cand in cands:
                     self.attempts += 1
                     res = self.verify(kf, cand)
-                    if res is not None:
-                        found = (cand, res[0])
+                    if res is None:
+                        continue
+                    self.stats["verified"] += 1
+                    if self.is_consistent(kf, res):
+                        found = ("link", res)
                         break
+                    if self.confirmations(kf, cand, res.S) < p.loop_confirmations:
+                        self.stats["unconfirmed"] += 1
+                        continue
+                    found = ("correct", res)
+                    break
         if found is None:
             return False
+        kind, res = found
         with self.timers.time("loop_correction"):
             with self.map.lock:
-                self.correct(kf, found[0], found[1])
+                if kind == "link":
+                    self.link(kf, res.cand)
+                    closed = True
+                else:
+                    closed = self.correct(kf, res.cand, res.S)
         self.last_loop_kf = kf.id
         self.groups = []
-        return True
+        return closed
 
     # ---- correction ----
-    def correct(self, kf: KeyFrame, cand: KeyFrame, S: np.ndarray) -> None:
+    def _loop_group(self, kf: KeyFrame, cand: KeyFrame) -> List[KeyFrame]:
         mp = self.map
-        good = [k for k in mp.good_keyframes()]
-        S_before = {k.id: inv_T(k.T_cw) for k in good}   # camera->world, scale 1
         group = [kf] + [k for k in mp.best_covisible(kf, 30) if k.id != cand.id]
-        cand_side = {cand.id} | set(mp.covisibility(cand, 15))
-        group = [k for k in group if k.id not in cand_side]
-        S_init = dict(S_before)
-        for g in group:
-            S_init[g.id] = S @ S_before[g.id]
-        for g in group:
-            g.T_cw = se3_in_corrected_world(g.T_cw, S)
-        # fuse the loop side's points into the group
+        cand_side = self._cand_side(cand)
+        return [k for k in group if k.id not in cand_side]
+
+    def _fuse(self, group: List[KeyFrame], cand: KeyFrame) -> None:
+        """The loop side's points fused into the group's keyframes, at their poses now."""
+        mp = self.map
         loop_pts = self._group_points(cand)
         for g in group:
             view = KeyFrameView(g, g.point_ids)
@@ -207,6 +323,34 @@ class LoopCloser:
                     mp.replace_point(cur, pid)
                 elif g.id not in mp.obs[pid]:
                     mp.add_observation(pid, g, k)
+
+    def _record(self, kf: KeyFrame, cand: KeyFrame) -> None:
+        kf.loop_edges.add(cand.id)
+        cand.loop_edges.add(kf.id)
+        self.map.loops.append((kf.id, cand.id))
+
+    def link(self, kf: KeyFrame, cand: KeyFrame) -> None:
+        """A loop the map already agrees with: its points fused, nothing moved."""
+        self._fuse(self._loop_group(kf, cand), cand)
+        self._record(kf, cand)
+        self.stats["linked"] += 1
+
+    def correct(self, kf: KeyFrame, cand: KeyFrame, S: np.ndarray) -> bool:
+        """Close the loop by S (see the module); False, and the map as it was, when the
+        corrected map's reprojection cost is higher than before."""
+        mp = self.map
+        snap = MapSnapshot.take(mp)
+        good = [k for k in mp.good_keyframes()]
+        S_before = {k.id: inv_T(k.T_cw) for k in good}   # camera->world, scale 1
+        group = self._loop_group(kf, cand)
+        cand_side = self._cand_side(cand)
+        S_init = dict(S_before)
+        for g in group:
+            S_init[g.id] = S @ S_before[g.id]
+        for g in group:
+            g.T_cw = se3_in_corrected_world(g.T_cw, S)
+        # fuse the loop side's points into the group
+        self._fuse(group, cand)
         # pose graph: chronological chain + strong covisibility + loop edges
         good = [k for k in mp.good_keyframes()]
         ids = sorted(k.id for k in good)
@@ -247,7 +391,82 @@ class LoopCloser:
             M = S_new[r] @ inv_sim3(S_before[r])
             mp.pos[sel] = mp.pos[sel] @ M[:3, :3].T + M[:3, 3]
             mp.update_distance_range(sel)
-        kf.loop_edges.add(cand.id)
-        cand.loop_edges.add(kf.id)
-        mp.loops.append((kf.id, cand.id))
+        # a loop closure never makes the map worse: every observation (those the fusion made
+        # included) against the map before and after the correction
+        huber = self.p.ba_huber_px
+        before = reprojection_cost(mp, good, snap.pos, snap.poses, self.K4, huber)
+        after = reprojection_cost(mp, good, mp.pos, {k.id: k.T_cw for k in good}, self.K4,
+                                  huber)
+        self.last_costs = (before, after)
+        if not after < before:
+            snap.restore(mp)
+            self.stats["rolled_back"] += 1
+            return False
+        self._record(kf, cand)
         mp.correction_version += 1
+        self.stats["corrected"] += 1
+        return True
+
+
+class LoopMatch(NamedTuple):
+    """A verified loop candidate."""
+    cand: KeyFrame
+    S: np.ndarray            # the current keyframe's world -> the loop keyframe's
+    matches: int             # guided matches in the current keyframe
+    inliers: int             # the Sim(3)'s inliers (reprojection in both keyframes)
+    identity_inliers: int    # of its matches, those the map as it is explains as well
+
+
+def reprojection_cost(mp: Map, keyframes: List[KeyFrame], pos: np.ndarray,
+                      poses: Dict[int, np.ndarray], K4, huber: float) -> float:
+    """The Huber cost (squared error in units of the keypoint's pyramid scale, linear past
+    ``huber``) of every observation of the alive points in ``keyframes``, with the points at
+    ``pos`` and the keyframes at ``poses`` (id -> T_cw). A point behind a camera costs as a
+    100-scale error."""
+    total = 0.0
+    for kf in keyframes:
+        idx = np.flatnonzero(kf.point_ids >= 0)
+        if len(idx) == 0:
+            continue
+        pids = kf.point_ids[idx]
+        keep = mp.alive[pids]
+        idx, pids = idx[keep], pids[keep]
+        uv, z = project(pos[pids], K4, poses[kf.id])
+        e = np.sqrt(np.sum((uv - kf.uv[idx]) ** 2, axis=1)) / kf.sigma[idx]
+        e = np.where(z > 0, e, 100.0)
+        total += float(np.sum(np.where(e <= huber, 0.5 * e * e, huber * (e - 0.5 * huber))))
+    return total
+
+
+class MapSnapshot:
+    """What a loop correction changes in a map (keyframe poses and point ids; the points'
+    positions, ranges, observations and liveness), to put it back exactly."""
+
+    def __init__(self) -> None:
+        self.poses = {}  # type: Dict[int, np.ndarray]
+        self.point_ids = {}  # type: Dict[int, np.ndarray]
+
+    @classmethod
+    def take(cls, mp: Map) -> "MapSnapshot":
+        snap = cls()
+        n = mp.n_points
+        snap.n = n
+        for k in mp.good_keyframes():
+            snap.poses[k.id] = k.T_cw.copy()
+            snap.point_ids[k.id] = k.point_ids.copy()
+        snap.pos = mp.pos.copy()
+        snap.arrays = {name: getattr(mp, name)[:n].copy()
+                       for name in ("dmax", "alive", "visible", "found", "ref_kf")}
+        snap.obs = [dict(o) for o in mp.obs[:n]]
+        return snap
+
+    def restore(self, mp: Map) -> None:
+        n = self.n
+        for k, T in self.poses.items():
+            kf = mp.keyframes[k]
+            kf.T_cw = T.copy()
+            kf.point_ids[:] = self.point_ids[k]
+        mp.pos[:n] = self.pos[:n]
+        for name, arr in self.arrays.items():
+            getattr(mp, name)[:n] = arr
+        mp.obs[:n] = [dict(o) for o in self.obs]
