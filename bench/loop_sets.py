@@ -283,6 +283,24 @@ def run_one(images, poses, overrides: dict) -> dict:
     return res
 
 
+def run_folder(folder: str, overrides: dict, seed: int = 0) -> dict:
+    """One ``./rescue slam`` run (threaded, as the CLI) over a KITTI-style or scenario folder."""
+    from rescue_vslam.app.slam_mode import run_slam
+    images = os.path.join(folder, "images")
+    if not os.path.isdir(images):
+        images = os.path.join(folder, "image_l")
+    t0 = time.perf_counter()
+    system = run_slam(images, os.path.join(folder, "calib.txt"), None,
+                      gt=os.path.join(folder, "poses.txt"), overrides=overrides, seed=seed,
+                      keep_system=True)
+    lc = system["system"].loop_closer
+    st = system["system"].status()
+    return {"ate": float(system["ate"]), "pose_ratio": float(system["pose_ratio"]),
+            "loops": st.loop_closures, "loop_pairs": [list(p) for p in st.loop_pairs],
+            "loop_stats": dict(getattr(lc, "stats", {})) if lc is not None else {},
+            "seconds": time.perf_counter() - t0}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True)
@@ -292,6 +310,9 @@ def main(argv=None) -> int:
                     help="a SLAM parameter for both runs (YAML value)")
     ap.add_argument("--only-on", action="store_true", help="loop closure on only")
     ap.add_argument("--resume", action="store_true", help="skip the runs --out already has")
+    ap.add_argument("--folder", action="append", default=[],
+                    help="instead: ./rescue slam runs over this folder (KITTI or scenario)")
+    ap.add_argument("--runs", type=int, default=1, help="with --folder: seeds 0..N-1 each")
     args = ap.parse_args(argv)
     import yaml
     extra = {}
@@ -305,6 +326,21 @@ def main(argv=None) -> int:
     if os.path.isfile(args.out):
         with open(args.out) as handle:
             results = json.load(handle)
+    for folder in args.folder:
+        for seed in range(args.runs):
+            for lc in ((True,) if args.only_on else (True, False)):
+                key = "%s/%d/%s" % (os.path.basename(os.path.normpath(folder)), seed,
+                                    "on" if lc else "off")
+                o = dict(extra)
+                o["loop_closure"] = lc
+                r = run_folder(folder, o, seed)
+                results[key] = r
+                print("%-28s ate=%.4f pose=%.2f loops=%d %s %s (%.0f s)" % (
+                    key, r["ate"], r["pose_ratio"], r["loops"], r["loop_pairs"],
+                    r["loop_stats"], r["seconds"]), flush=True)
+                _write(args.out, results)
+    if args.folder:
+        return 0
     for seed in args.seeds:
         for kind in args.kinds:
             images, poses = sequence(kind, seed)
@@ -319,11 +355,15 @@ def main(argv=None) -> int:
                 print("%-20s ate=%.4f pose=%.2f loops=%d %s %s (%.0f s)" % (
                     key, r["ate"], r["pose_ratio"], r["loops"], r["loop_pairs"],
                     r.get("loop_stats", ""), r["seconds"]), flush=True)
-                tmp = args.out + ".tmp"
-                with open(tmp, "w") as handle:
-                    json.dump(results, handle, indent=1)
-                os.replace(tmp, args.out)
+                _write(args.out, results)
     return 0
+
+
+def _write(path: str, results: dict) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w") as handle:
+        json.dump(results, handle, indent=1)
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":
