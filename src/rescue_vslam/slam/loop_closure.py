@@ -13,7 +13,7 @@ of:
   the Sim(3) applied to the neighbourhood, map-point fusion, a Sim(3) pose-graph optimisation
   of all keyframes (GTSAM) and points moved with their reference keyframes; then the whole
   map's robust reprojection cost of every observation is compared with the map before, and
-  the correction rolled back (map restored exactly) when it is higher.
+  the correction rolled back (map restored exactly) unless it is lower.
 
 ``LoopCloser.stats`` counts each outcome."""
 
