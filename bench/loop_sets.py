@@ -309,6 +309,7 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=YAML",
                     help="a SLAM parameter for both runs (YAML value)")
     ap.add_argument("--only-on", action="store_true", help="loop closure on only")
+    ap.add_argument("--only-off", action="store_true", help="loop closure off only")
     ap.add_argument("--resume", action="store_true", help="skip the runs --out already has")
     ap.add_argument("--folder", action="append", default=[],
                     help="instead: ./rescue slam runs over this folder (KITTI or scenario)")
@@ -328,7 +329,7 @@ def main(argv=None) -> int:
             results = json.load(handle)
     for folder in args.folder:
         for seed in range(args.runs):
-            for lc in ((True,) if args.only_on else (True, False)):
+            for lc in _switches(args):
                 key = "%s/%d/%s" % (os.path.basename(os.path.normpath(folder)), seed,
                                     "on" if lc else "off")
                 o = dict(extra)
@@ -344,7 +345,7 @@ def main(argv=None) -> int:
     for seed in args.seeds:
         for kind in args.kinds:
             images, poses = sequence(kind, seed)
-            for lc in ((True,) if args.only_on else (True, False)):
+            for lc in _switches(args):
                 if "%s/%d/%s" % (kind, seed, "on" if lc else "off") in results and args.resume:
                     continue
                 key = "%s/%d/%s" % (kind, seed, "on" if lc else "off")
@@ -357,6 +358,10 @@ def main(argv=None) -> int:
                     r.get("loop_stats", ""), r["seconds"]), flush=True)
                 _write(args.out, results)
     return 0
+
+
+def _switches(args) -> tuple:
+    return (True,) if args.only_on else (False,) if args.only_off else (True, False)
 
 
 def _write(path: str, results: dict) -> None:
