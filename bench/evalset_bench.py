@@ -60,12 +60,14 @@ def score(poses: Dict[int, np.ndarray], gt: np.ndarray, frames: int) -> Dict[str
     return out
 
 
-def run_ours(folder: str, fps: float, max_frames: Optional[int]) -> Dict[str, Any]:
+def run_ours(folder: str, fps: float, max_frames: Optional[int],
+             config: Optional[str] = None) -> Dict[str, Any]:
     from rescue_vslam.app.slam_mode import run_slam
     from rescue_vslam.slam.evaluation import read_kitti_poses
     gt_path = os.path.join(folder, "poses.txt")
     r = run_slam(os.path.join(folder, "image_l"), os.path.join(folder, "calib.txt"),
-                 out_dir=None, gt=gt_path, fps=fps, max_frames=max_frames, keep_system=True)
+                 out_dir=None, gt=gt_path, fps=fps, max_frames=max_frames, keep_system=True,
+                 config=config)
     system = r.pop("system")
     poses = {i: T for i, _, T in system.trajectory()}
     row = score(poses, read_kitti_poses(gt_path), r["frames"])
@@ -159,13 +161,15 @@ def targets(rows: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
 
 
 def run(results: Dict[str, Any], quick: bool = False, only: Optional[Sequence[str]] = None,
-        with_orbslam3: bool = True) -> Dict[str, Any]:
+        with_orbslam3: bool = True, config: Optional[str] = None) -> Dict[str, Any]:
+    """``config``: a SLAM YAML (keys of config/slam.yaml) for our runs, to judge a change on
+    the set (ORB-SLAM3's runs do not depend on it)."""
     from bench.machine import machine_line
     from bench.slam_bench import DATA
     names = list(only) if only else list(sq.QUICK if quick else [e.name for e in sq.SEQUENCES])
     max_frames = sq.QUICK_FRAMES if quick else None
     out = {"machine": machine_line(), "quick": quick, "vocabulary_note": orbslam3.VOCAB_NOTE,
-           "rows": []}  # type: Dict[str, Any]
+           "rows": [], "config": config}  # type: Dict[str, Any]
     t0 = time.perf_counter()
     folders = sq.ensure(names, log=log)
     why_not = orbslam3.ensure_venv(log=log) if with_orbslam3 else "not asked for (--no-orbslam3)"
@@ -179,7 +183,7 @@ def run(results: Dict[str, Any], quick: bool = False, only: Optional[Sequence[st
         import cv2
         first = sorted(os.listdir(os.path.join(folder, "image_l")))[0]
         h, w = cv2.imread(os.path.join(folder, "image_l", first), cv2.IMREAD_GRAYSCALE).shape
-        ours = run_ours(folder, info["fps"], max_frames)
+        ours = run_ours(folder, info["fps"], max_frames, config)
         orb = run_orb(folder, info["fps"], max_frames, why_not)
         row = {"name": name, "family": info["family"], "fps_in": info["fps"], "size": [w, h],
                "ours": ours, "orbslam3": orb}
@@ -266,19 +270,25 @@ def print_table(out: Dict[str, Any]) -> None:
 
 
 def main(argv=None) -> int:
+    from rescue_vslam.errors import InputError
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", help="comma-separated sequence names")
     ap.add_argument("--no-orbslam3", action="store_true")
     ap.add_argument("--out", help="write the section's JSON here")
+    ap.add_argument("--config", help="a SLAM YAML overriding keys of config/slam.yaml (ours only)")
     args = ap.parse_args(argv)
     try:
         only = [n for n in args.only.split(",") if n] if args.only else None
         for n in only or []:
             sq.entry(n)
         results = {}  # type: Dict[str, Any]
-        out = run(results, quick=args.quick, only=only, with_orbslam3=not args.no_orbslam3)
-    except (ValueError, OSError) as exc:
+        if args.config:
+            from rescue_vslam.params.loader import load_params
+            load_params(args.config)                  # a bad file fails here, before any run
+        out = run(results, quick=args.quick, only=only, with_orbslam3=not args.no_orbslam3,
+                  config=args.config)
+    except (ValueError, OSError, InputError) as exc:
         print("error: %s" % exc, file=sys.stderr)
         return 2
     print_table(out)
