@@ -76,9 +76,13 @@ class DemoCsvTest(unittest.TestCase):
             by_frame.setdefault(frame, []).append(row)
             cx, cy = float(row["cx"]), float(row["cy"])
             self.assertTrue(0 <= cx <= self.width and 0 <= cy <= self.height)
-            self.assertEqual(row["sector"], sector_label(cx, cy, self.width, self.height))
-            self.assertEqual((int(row["target_row"]), int(row["target_col"])),
-                             grid_cell(cx, cy, self.width, self.height, 30, 30))
+            # cx, cy are written to 0.1 px, the sector and the target cell come of the
+            # unrounded centre: next to an edge either side is right
+            near = [(cx + dx, cy + dy) for dx in (-0.05, 0.0, 0.05) for dy in (-0.05, 0.0, 0.05)]
+            self.assertIn(row["sector"], {sector_label(x, y, self.width, self.height)
+                                          for x, y in near})
+            cells = {grid_cell(x, y, self.width, self.height, 30, 30) for x, y in near}
+            self.assertIn((int(row["target_row"]), int(row["target_col"])), cells)
             self.assertTrue(0.25 <= float(row["confidence"]) <= 1.0)
             self.assertTrue(math.isfinite(float(row["score"])))
             if row["path_len_cells"] != "":
