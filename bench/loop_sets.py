@@ -24,40 +24,16 @@ import sys
 import time
 from typing import Dict, List, NamedTuple, Optional, Tuple
 
-import cv2
 import numpy as np
+
+from bench.planeworld import Plane, make_texture
+from bench import planeworld
 
 W, H = 640, 480
 F = 500.0
 CX, CY = (W - 1) / 2.0, (H - 1) / 2.0
 KINDS = ("corridor", "ring", "opposite", "distance")
 TURN_PER_FRAME = np.radians(3.0)
-
-
-class Plane(NamedTuple):
-    origin: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    size: Tuple[float, float]
-    texture: np.ndarray
-    ppm: float
-
-
-def _texture(w: int, h: int, rng: np.random.Generator) -> np.ndarray:
-    img = np.zeros((h, w), dtype=np.float32)
-    for s, a in ((3, 1.0), (9, 1.0), (27, 1.5)):
-        noise = rng.random((h // s + 2, w // s + 2)).astype(np.float32)
-        img += a * cv2.resize(noise, (w, h), interpolation=cv2.INTER_CUBIC)
-    for _ in range(int(w * h / 4000)):
-        c = (int(rng.integers(0, w)), int(rng.integers(0, h)))
-        r = int(rng.integers(3, 25))
-        val = float(rng.random() * 4.0)
-        if rng.random() < 0.5:
-            cv2.circle(img, c, r, val, -1)
-        else:
-            cv2.rectangle(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + int(r * 0.7)), val, -1)
-    img = cv2.GaussianBlur(img, (0, 0), 0.8)
-    return cv2.normalize(img, None, 10, 245, cv2.NORM_MINMAX).astype(np.uint8)
 
 
 def _wall(a, b, rng, y0=-1.2, y1=1.2, ppm=120.0) -> Plane:
@@ -67,48 +43,17 @@ def _wall(a, b, rng, y0=-1.2, y1=1.2, ppm=120.0) -> Plane:
     length = float(np.linalg.norm(d))
     size = (length, y1 - y0)
     return Plane(a3, d / length, np.array([0.0, 1.0, 0.0]), size,
-                 _texture(int(size[0] * ppm), int(size[1] * ppm), rng), ppm)
+                 make_texture(int(size[0] * ppm), int(size[1] * ppm), rng), ppm)
 
 
 def _slab(x0, z0, x1, z1, y, rng, ppm=80.0) -> Plane:
     size = (x1 - x0, z1 - z0)
     return Plane(np.array([x0, y, z0], float), np.array([1.0, 0, 0]), np.array([0, 0, 1.0]),
-                 size, _texture(int(size[0] * ppm), int(size[1] * ppm), rng), ppm)
+                 size, make_texture(int(size[0] * ppm), int(size[1] * ppm), rng), ppm)
 
 
 def render(planes: List[Plane], T_wc: np.ndarray, noise: float, rng) -> np.ndarray:
-    u, v = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
-    R = T_wc[:3, :3].astype(np.float32)
-    xn, yn = (u - CX) / F, (v - CY) / F
-    rx = R[0, 0] * xn + R[0, 1] * yn + R[0, 2]
-    ry = R[1, 0] * xn + R[1, 1] * yn + R[1, 2]
-    rz = R[2, 0] * xn + R[2, 1] * yn + R[2, 2]
-    C = T_wc[:3, 3]
-    depth = np.full((H, W), np.inf, dtype=np.float32)
-    out = np.zeros((H, W), dtype=np.float32)
-    for pl in planes:
-        n = np.cross(pl.u, pl.v)
-        denom = rx * n[0] + ry * n[1] + rz * n[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.float32((pl.origin - C) @ n) / denom
-        d0 = C - pl.origin
-        du, dv = pl.u.astype(np.float32), pl.v.astype(np.float32)
-        a = np.float32(d0 @ pl.u) + t * (rx * du[0] + ry * du[1] + rz * du[2])
-        b = np.float32(d0 @ pl.v) + t * (rx * dv[0] + ry * dv[1] + rz * dv[2])
-        with np.errstate(invalid="ignore"):
-            hit = ((t > 0.05) & (a >= 0) & (a < pl.size[0]) & (b >= 0) & (b < pl.size[1])
-                   & (t < depth))
-        if not np.any(hit):
-            continue
-        mx = (a * pl.ppm).astype(np.float32)
-        my = (b * pl.ppm).astype(np.float32)
-        mx[~hit] = -10
-        my[~hit] = -10
-        img = cv2.remap(pl.texture, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        out[hit] = img[hit]
-        depth[hit] = t[hit]
-    out = out + rng.normal(0.0, noise, out.shape)
-    return np.clip(out, 0, 255).astype(np.uint8)
+    return planeworld.render(planes, T_wc, (W, H), (F, F, CX, CY), noise, rng)
 
 
 def _pose(x: float, z: float, yaw: float) -> np.ndarray:
@@ -332,14 +277,8 @@ def main(argv=None) -> int:
             for lc in _switches(args):
                 key = "%s/%d/%s" % (os.path.basename(os.path.normpath(folder)), seed,
                                     "on" if lc else "off")
-                o = dict(extra)
-                o["loop_closure"] = lc
-                r = run_folder(folder, o, seed)
-                results[key] = r
-                print("%-28s ate=%.4f pose=%.2f loops=%d %s %s (%.0f s)" % (
-                    key, r["ate"], r["pose_ratio"], r["loops"], r["loop_pairs"],
-                    r["loop_stats"], r["seconds"]), flush=True)
-                _write(args.out, results)
+                _record(args.out, results, key, 28,
+                        run_folder(folder, dict(extra, loop_closure=lc), seed))
     if args.folder:
         return 0
     for seed in args.seeds:
@@ -349,15 +288,18 @@ def main(argv=None) -> int:
                 if "%s/%d/%s" % (kind, seed, "on" if lc else "off") in results and args.resume:
                     continue
                 key = "%s/%d/%s" % (kind, seed, "on" if lc else "off")
-                o = dict(extra)
-                o["loop_closure"] = lc
-                r = run_one(images, poses, o)
-                results[key] = r
-                print("%-20s ate=%.4f pose=%.2f loops=%d %s %s (%.0f s)" % (
-                    key, r["ate"], r["pose_ratio"], r["loops"], r["loop_pairs"],
-                    r.get("loop_stats", ""), r["seconds"]), flush=True)
-                _write(args.out, results)
+                _record(args.out, results, key, 20,
+                        run_one(images, poses, dict(extra, loop_closure=lc)))
     return 0
+
+
+def _record(out: str, results: dict, key: str, width: int, r: dict) -> None:
+    """One run's result: kept under ``key``, a line on stdout, the JSON rewritten."""
+    results[key] = r
+    print("%-*s ate=%.4f pose=%.2f loops=%d %s %s (%.0f s)" % (
+        width, key, r["ate"], r["pose_ratio"], r["loops"], r["loop_pairs"],
+        r.get("loop_stats", ""), r["seconds"]), flush=True)
+    _write(out, results)
 
 
 def _switches(args) -> tuple:

@@ -1,6 +1,6 @@
 """A small ROS-free renderer for tests: a textured box room (walls, floor, ceiling with
 multi-scale noise and blob textures, so ORB finds corners) seen by a moving pinhole camera,
-rendered by ray casting with numpy + cv2.remap, with exact ground-truth poses.
+rendered by ray casting (``bench/planeworld.py``), with exact ground-truth poses.
 
 World frame: x right, y down, z forward (the camera's own convention at the identity pose).
 Sequences: a straight run, a loop that returns to its start, a run with a blackout."""
@@ -10,36 +10,13 @@ from typing import List, NamedTuple, Optional, Tuple
 import cv2
 import numpy as np
 
+from bench import planeworld
+from bench.planeworld import Plane, make_texture  # noqa: F401  (the helpers' names)
+
 WIDTH, HEIGHT = 512, 384
 FX = FY = 340.0
 CX, CY = 255.5, 191.5
 K = np.array([[FX, 0, CX], [0, FY, CY], [0, 0, 1.0]])
-
-
-class Plane(NamedTuple):
-    origin: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    size: Tuple[float, float]
-    texture: np.ndarray
-    ppm: float  # texture pixels per metre
-
-
-def make_texture(w: int, h: int, rng: np.random.Generator) -> np.ndarray:
-    img = np.zeros((h, w), dtype=np.float32)
-    for s, a in ((3, 1.0), (9, 1.0), (27, 1.5)):
-        noise = rng.random((h // s + 2, w // s + 2)).astype(np.float32)
-        img += a * cv2.resize(noise, (w, h), interpolation=cv2.INTER_CUBIC)
-    for _ in range(int(w * h / 4000)):
-        c = (int(rng.integers(0, w)), int(rng.integers(0, h)))
-        r = int(rng.integers(3, 25))
-        val = float(rng.random() * 4.0)
-        if rng.random() < 0.5:
-            cv2.circle(img, c, r, val, -1)
-        else:
-            cv2.rectangle(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + int(r * 0.7)), val, -1)
-    img = cv2.GaussianBlur(img, (0, 0), 0.8)
-    return cv2.normalize(img, None, 10, 245, cv2.NORM_MINMAX).astype(np.uint8)
 
 
 def room(seed: int = 0, half: float = 6.0, half_h: float = 1.8, ppm: float = 90.0) -> List[Plane]:
@@ -62,41 +39,8 @@ def room(seed: int = 0, half: float = 6.0, half_h: float = 1.8, ppm: float = 90.
 
 def render(planes: List[Plane], T_wc: np.ndarray, noise: float = 0.0,
            rng: Optional[np.random.Generator] = None) -> np.ndarray:
-    """Grey image seen by a camera at camera-to-world pose T_wc."""
-    u, v = np.meshgrid(np.arange(WIDTH, dtype=np.float32), np.arange(HEIGHT, dtype=np.float32))
-    R = T_wc[:3, :3].astype(np.float32)
-    xn, yn = (u - CX) / FX, (v - CY) / FY
-    rx = R[0, 0] * xn + R[0, 1] * yn + R[0, 2]
-    ry = R[1, 0] * xn + R[1, 1] * yn + R[1, 2]
-    rz = R[2, 0] * xn + R[2, 1] * yn + R[2, 2]
-    C = T_wc[:3, 3]
-    depth = np.full((HEIGHT, WIDTH), np.inf, dtype=np.float32)
-    out = np.zeros((HEIGHT, WIDTH), dtype=np.float32)
-    for pl in planes:
-        n = np.cross(pl.u, pl.v)
-        denom = rx * n[0] + ry * n[1] + rz * n[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.float32((pl.origin - C) @ n) / denom
-        d0 = C - pl.origin
-        du, dv = pl.u.astype(np.float32), pl.v.astype(np.float32)
-        a = np.float32(d0 @ pl.u) + t * (rx * du[0] + ry * du[1] + rz * du[2])
-        b = np.float32(d0 @ pl.v) + t * (rx * dv[0] + ry * dv[1] + rz * dv[2])
-        with np.errstate(invalid="ignore"):
-            hit = ((t > 0.05) & (a >= 0) & (a < pl.size[0]) & (b >= 0) & (b < pl.size[1])
-                   & (t < depth))
-        if not np.any(hit):
-            continue
-        mx = (a * pl.ppm).astype(np.float32)
-        my = (b * pl.ppm).astype(np.float32)
-        mx[~hit] = -10
-        my[~hit] = -10
-        img = cv2.remap(pl.texture, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        out[hit] = img[hit]
-        depth[hit] = t[hit]
-    if noise > 0:
-        rng = rng or np.random.default_rng(0)
-        out = out + rng.normal(0.0, noise, out.shape)
-    return np.clip(out, 0, 255).astype(np.uint8)
+    """Grey image seen by this module's camera at camera-to-world pose T_wc."""
+    return planeworld.render(planes, T_wc, (WIDTH, HEIGHT), (FX, FY, CX, CY), noise, rng)
 
 
 def look_pose(position: np.ndarray, yaw: float, pitch: float = 0.0) -> np.ndarray:
