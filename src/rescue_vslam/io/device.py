@@ -65,11 +65,12 @@ class ReopeningDevice(object):
         self.capture = self._open()
         if self.capture is None:
             raise InputError("camera device %s cannot be opened" % (device,))
-        fps = self._get(5)        # cv2.CAP_PROP_FPS
+        fps = self.prop(5)        # cv2.CAP_PROP_FPS
         self.fps = fps if fps and np.isfinite(fps) and 0 < fps < 1000 else 30.0
         self.expected_count = 0
 
-    def _get(self, prop: int) -> float:
+    def prop(self, prop: int) -> float:
+        """A property of the open capture (cv2.CAP_PROP_*), 0 when it has none."""
         try:
             return float(self.capture.get(prop) or 0.0)
         except Exception:

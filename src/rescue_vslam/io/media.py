@@ -295,10 +295,9 @@ class DeviceSource(FrameSource):
                 raise InputError("camera device %d cannot be opened (/dev/video%d)"
                                  % (device, device))
             raise InputError("camera device cannot be opened: %s" % device)
-        self.capture = self.device.capture
         self.fps = self.device.fps if self.device.fps else DEVICE_FPS
-        self.width = int(self.device._get(cv2.CAP_PROP_FRAME_WIDTH))
-        self.height = int(self.device._get(cv2.CAP_PROP_FRAME_HEIGHT))
+        self.width = int(self.device.prop(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height = int(self.device.prop(cv2.CAP_PROP_FRAME_HEIGHT))
         self._sized = False
 
     def __iter__(self) -> Iterator[np.ndarray]:
