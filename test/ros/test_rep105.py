@@ -185,13 +185,22 @@ class Rep105Test(unittest.TestCase):
         before = self.status.count()
         called = rospy.get_rostime()
         rospy.ServiceProxy("slam/reset", Empty)()
-        first = self.status.wait_for(lambda m: m.header.stamp >= called, 10)
-        self.assertIsNotNone(first)
-        self.assertEqual(first.state, "INITIALISING")
+        # A frame taken before the reset may still report TRACKING just after the call: the
+        # reset's own status is the first INITIALISING one stamped after the call, and from
+        # there on (in arrival order) no status carries the old map.
+        first = self.status.wait_for(
+            lambda m: m.header.stamp >= called and m.state == "INITIALISING", 10)
+        self.assertIsNotNone(first, "no INITIALISING status after slam/reset")
         self.assertEqual(first.keyframes, 0)
+        after = [m for m in self.status.all() if m.header.stamp >= called]
+        reset_at = next(i for i, m in enumerate(after) if m is first)
         again = self.status.wait_for(
             lambda m: m.header.stamp > called and m.state == "TRACKING" and m.keyframes >= 2,
             60)
+        after = [m for m in self.status.all() if m.header.stamp >= called]
+        tracked = [m for m in after[reset_at:] if m.state == "TRACKING"]
+        if tracked:
+            self.assertLessEqual(tracked[0].keyframes, 3, "the old map survived slam/reset")
         self.assertIsNotNone(again, "no new map after slam/reset")
         self.assertGreater(self.status.count(), before)
 
