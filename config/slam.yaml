@@ -69,6 +69,17 @@ pose_from_seasoned_points: true # true or false
 min_tracked_points: 30      # an integer >= 6
 # PnP RANSAC inliers to accept a relocalisation
 reloc_min_inliers: 30       # an integer >= 6
+# a turn on the spot tracked with a step nothing else shows keeps the last centre. Checked on
+# frames turned by at least 1 degree since the previous one. When the tracked translation moves
+# the tracked points' pixels by 6 px or more (twice the rotation test's 3 px), the motion model
+# predicted a step that moves them by less than 3 px (the camera standing or turning on the
+# spot; none after a relocalisation), and a rotation about the camera centre alone explains the
+# two frames' matches (the infinite homography), the step is in neither the views nor the motion
+# (it comes of tracking a turn on few points) and would become a false baseline for the
+# keyframes made in the turn: the frame takes the previous centre and the views' rotation. A
+# step the motion model predicts (walking on through a turn) stands even where a rotation mimics
+# it (bas-relief: a sideways step before a flat wall); a far scene is left alone.
+hold_centre_in_turns: true  # true or false
 # lost with this many keyframes or fewer and not relocalised: reset. The young map is dropped
 # and SLAM starts again from this frame (ORB-SLAM's reset); 0 = never.
 reset_when_lost_keyframes: 5 # an integer >= 0

@@ -85,6 +85,7 @@ def run_slam(source: str, calib: str, out_dir="out/slam",
         "startup_s": t_start - t_setup, "run_s": loop_s, "drain_s": t_end - t_loop,
         "init_frame": status.init_frame, "relocalisations": list(status.relocalisations),
         "resets": list(status.resets),
+        "held_centres": len(system.held_centres),
         # each loop closed: (frame of the keyframe that closed it, frame of the one it met)
         "loop_pairs": list(status.loop_pairs),
         "stages": system.timers.as_dict(),

@@ -22,7 +22,7 @@ from rescue_vslam.slam.background_ba import BackgroundBa, BaWorker
 from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, OrbExtractor
-from rescue_vslam.slam.geometry import inv_T, motion_per_frame
+from rescue_vslam.slam.geometry import camera_centre, inv_T, motion_per_frame, rotation_angle_deg
 from rescue_vslam.slam.initialisation import Initialiser
 from rescue_vslam.slam.keyframes import KeyframePolicy
 from rescue_vslam.slam.local_mapping import LocalMapper
@@ -31,7 +31,7 @@ from rescue_vslam.slam.map import KeyFrame, Map
 from rescue_vslam.slam.place_recognition import (KeyframeDatabase, Vocabulary, check_vocabulary_patch,
                                 vocabulary_for)
 from rescue_vslam.slam.timing import StageTimers, limit_blas_threads
-from rescue_vslam.slam.tracking import Tracker, TrackingState, relative_motion
+from rescue_vslam.slam.tracking import Tracker, TrackingState, project_points, relative_motion
 
 MAX_REFINED_FRAMES = 5000  # frames whose matches are kept for the re-fit at the end (tens of MB)
 
@@ -54,7 +54,20 @@ class SlamStatus(NamedTuple):
     bundle_adjustments: int         # local BA results put into this map
 
 
+TURN_CHECK_DEG = 1.0  # a tracked step turned this much is checked for a turn on the spot
+# ... and only where its translation moves the tracked points' pixels by more than twice
+# what the rotation test tolerates (tracking.pure_rotation: 3 px)
+TURN_HOLD_PARALLAX_PX = 6.0
+TURN_STILL_PX = 3.0  # a predicted step that moves the pixels less than this: standing still
 JOIN_KEYFRAMES = 12  # keyframes each side of a new map's start whose floor sets its scale
+
+
+def _pose_at(R: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """The world-to-camera pose with rotation R and camera centre ``centre``."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = -R @ centre
+    return T
 
 
 class SlamSystem:
@@ -89,6 +102,7 @@ class SlamSystem:
         # in it (see :meth:`_archive_map`)
         self.segments = []  # type: List[dict]
         self.new_maps = []  # type: List[int]  # frames at which a new map took over
+        self.held_centres = []  # type: List[int]  # tracked frames turned on the spot
         self.n_frames = 0
         self._n_extracted = 0
         self._queue = queue.Queue()  # type: queue.Queue
@@ -210,6 +224,8 @@ class SlamSystem:
                 self.state = TrackingState.TRACKING if ok else TrackingState.LOST
                 if ok:
                     self.initialiser.reset()
+                    if self.p.hold_centre_in_turns:
+                        self._hold_centre_if_turning(frame)
                     self._record(frame)
                     self._maybe_keyframe(frame)
                 if not ok:
@@ -261,6 +277,54 @@ class SlamSystem:
         last = self.tracker.last_frame
         if last is not None and last.T_cw is not None and hasattr(last, "ref_kf"):
             last.T_cw = last.T_rel @ self.map.resolved_pose(last.ref_kf)
+
+    def _hold_centre_if_turning(self, frame: Frame) -> None:
+        """A tracked frame turned since the previous one whose step neither the motion model
+        nor the views have, takes the previous camera centre and the views' rotation
+        (``hold_centre_in_turns``): see the key's note."""
+        last = self.tracker.last_frame
+        if last is None or last.T_cw is None or frame.T_cw is None \
+                or frame.index - last.index != 1:
+            return
+        step = frame.T_cw @ inv_T(last.T_cw)
+        if rotation_angle_deg(step[:3, :3]) < TURN_CHECK_DEG:
+            return
+        pids = frame.point_ids[frame.point_ids >= 0]
+        if len(pids) < self.p.min_tracked_points:
+            return
+        X = self.map.pos[pids]
+        R = frame.T_cw[:3, :3]
+        centre = camera_centre(last.T_cw)
+        still = _pose_at(R, centre)
+        # 1. does the tracked translation show in the tracked points' pixels at all? Under
+        # twice the rotation test's tolerance the views cannot tell it from none (far scene)
+        if self._pixel_gap(X, frame.T_cw, still) < TURN_HOLD_PARALLAX_PX:
+            return
+        # 2. did the motion model expect none (the camera standing, or turning on the
+        # spot)? A step it predicts (walking on through a turn) is not questioned: where a
+        # rotation mimics a step (bas-relief), only this prior can tell them apart
+        v = self.tracker.velocity
+        if v is not None:
+            predicted = camera_centre(v @ last.T_cw)
+            if self._pixel_gap(X, _pose_at(R, predicted), still) >= TURN_STILL_PX:
+                return
+        # 3. do the views show a rotation about the camera centre alone?
+        motion = relative_motion(last, frame, self.camera, self.p.match_ratio,
+                                 self.p.match_max_hamming, self.p.min_tracked_points)
+        if motion is None or motion[1] is not None:
+            return
+        frame.T_cw = _pose_at(motion[0] @ last.T_cw[:3, :3], centre)
+        self.held_centres.append(frame.index)
+
+    def _pixel_gap(self, X: np.ndarray, T_a: np.ndarray, T_b: np.ndarray) -> float:
+        """Median pixel distance between points X projected with pose T_a and with T_b
+        (0 where fewer than ``min_tracked_points`` are in front of both)."""
+        uv_a, ok_a = project_points(X, T_a, self.camera)
+        uv_b, ok_b = project_points(X, T_b, self.camera)
+        both = ok_a & ok_b
+        if np.count_nonzero(both) < self.p.min_tracked_points:
+            return 0.0
+        return float(np.median(np.linalg.norm(uv_a[both] - uv_b[both], axis=1)))
 
     def _relocalise(self, frame: Frame) -> bool:
         if len(frame) < 20:
