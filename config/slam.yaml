@@ -83,11 +83,15 @@ hold_centre_in_turns: true  # true or false
 # lost with this many keyframes or fewer and not relocalised: reset. The young map is dropped
 # and SLAM starts again from this frame (ORB-SLAM's reset); 0 = never.
 reset_when_lost_keyframes: 5 # an integer >= 0
-# lost, not relocalised and not reset: a new map, chained to this one. Lost frames are held on
-# (turned by the rotation alone when that explains them, else moved on at the last velocity)
-# until a new two-view start; the new map starts at that pose, at the scale of the same cruising
-# speed.
-new_map_when_lost: false    # true or false
+# lost, not relocalised, not reset: a new map chained on (null: with camera height). Lost frames
+# are held on (turned by the rotation alone when that explains them, else moved on at the last
+# velocity) until a new two-view start; the new map starts at that pose. Its scale: with
+# camera_height_m, measured from the floor near the join; without, that of the same cruising
+# speed, a guess. null (the default) turns it on only where the scale is measured: on rescue
+# scenario seeds 0, 7, 11 and 21 the mission then finds 11 of 16 standing people once, against 3
+# when a turn on the spot loses the map for the rest of the run (experiments.md, 2026-12-22); on
+# the evaluation set (no camera height) the guessed scale raises the ATE 0.3 -> 2 % of path.
+new_map_when_lost: null     # null or true or false
 
 # --- keyframes ---
 # translation since last keyframe, in units of median scene depth

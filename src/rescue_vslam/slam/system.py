@@ -234,7 +234,7 @@ class SlamSystem:
                     frame.point_ids[:] = -1
                 reset = not ok and not self.segments and \
                     0 < len(self.map.good_keyframes()) <= self.p.reset_when_lost_keyframes
-            if not ok and not reset and self.p.new_map_when_lost:
+            if not ok and not reset and self._new_maps_wanted():
                 self._dead_reckon(frame)
                 self._start_new_map(frame)
         if reset:
@@ -253,6 +253,13 @@ class SlamSystem:
         if not ok or frame.T_cw is None:
             return None
         return self._in_first_map(inv_T(frame.T_cw))
+
+    def _new_maps_wanted(self) -> bool:
+        """``new_map_when_lost``, where null means: when the scale of a new map can be
+        measured (``camera_height_m``)."""
+        if self.p.new_map_when_lost is None:
+            return bool(self.p.camera_height_m)
+        return bool(self.p.new_map_when_lost)
 
     def _record(self, frame: Frame) -> None:
         ref = self.tracker.reference or self.last_kf
