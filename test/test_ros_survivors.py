@@ -156,6 +156,36 @@ def test_marker_layout_a_cylinder_and_a_label_each():
     assert np.allclose(R[:, 2], up) and np.allclose(body.position, up)
 
 
+def test_labels_of_survivors_close_together_cover_no_other_cylinder_or_label():
+    """Six survivors within 0.6 m (people huddled in a room): seen from above, each label
+    stays clear of the other cylinders and of every other label (rviz's top view draws text
+    along the map's +x); a lone survivor's label keeps the first spot, on the +y side."""
+    survivors = _ros()
+    rng = np.random.default_rng(2)
+    found = [live(i + 1, [float(x), float(y), 0.0], moving=bool(i % 2))
+             for i, (x, y) in enumerate(rng.uniform(-0.3, 0.3, size=(6, 2)))]
+    height, radius = 1.7, 0.25
+    specs = survivors.marker_layout(found, height=height, radius=radius)
+    text_h = 0.3 * height
+    boxes, discs = [], []
+    for m in specs:
+        x, y = m.position[0], m.position[1]           # along the text (+x), across it
+        if m.kind == "text":
+            w = len(m.text) * survivors.LABEL_CHAR_WIDTH * text_h
+            boxes.append((m.id, (x - w / 2, y - text_h / 2, x + w / 2, y + text_h / 2)))
+        else:
+            discs.append((m.id, (x - radius, y - radius, x + radius, y + radius)))
+
+    def overlap(a, b):
+        return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
+
+    for i, (k, box) in enumerate(boxes):
+        assert not any(overlap(box, d) for j, d in discs if j != k), k
+        assert not any(overlap(box, other) for _, other in boxes[i + 1:]), k
+    lone = survivors.marker_layout([live(9, [2.0, 3.0, 0.0])], height=height, radius=radius)[1]
+    assert lone.position[1] > 3.0 + radius and abs(lone.position[0] - 2.0) < 1e-9
+
+
 def test_markers_and_survivor_array_messages():
     survivors = _ros()
     import rospy

@@ -44,32 +44,79 @@ def label(survivor) -> str:
                            " moving" if survivor.moving else "")
 
 
+LABEL_CHAR_WIDTH = 0.6   # an rviz text character's width, as a share of the text height
+
+
 def marker_layout(survivors: Sequence, up: Optional[Sequence[float]] = None,
                   height: float = 1.7, radius: float = 0.25) -> List[MarkerSpec]:
     """Per survivor (anything with id, position, best_confidence, moving): a cylinder
     ``height`` tall and ``radius`` wide standing on its foot point along ``up`` (the ground
     plane's normal; default the map's z), orange when still, blue when moving, and above it
-    and a little to its side (the map's +y) a text label "S<id> <confidence>". Marker ids are the survivors' ids, so each keeps its
-    markers."""
+    a text label "S<id> <confidence>", beside the cylinder (first choice: the map's +y side,
+    up in rviz's top view) where, seen from above, it covers no other cylinder and no label
+    already placed (:func:`label_offsets`). Marker ids are the survivors' ids, so each keeps its markers."""
     u = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
     u = u / np.linalg.norm(u)
     q = quaternion_between([0.0, 0.0, 1.0], u)
     # the label beside the cylinder too (towards the map's +y, on the ground), so that a top
-    # view shows both
+    # view shows both; rviz's top view (angle 0) has +y up and draws text along +x
     side = np.array([0.0, 1.0, 0.0]) - u[1] * u
     side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-6 else np.array([1.0, 0, 0])
+    along = np.cross(side, u)
+    text_h = 0.3 * height
+    feet = [np.asarray(s.position, dtype=np.float64).reshape(3) for s in survivors]
+    offsets = label_offsets([(float(f @ along), float(f @ side)) for f in feet],
+                            [len(label(s)) * LABEL_CHAR_WIDTH * text_h for s in survivors],
+                            text_h, radius, radius + 0.15 * height)
     out = []
-    for s in survivors:
-        foot = np.asarray(s.position, dtype=np.float64).reshape(3)
+    for s, foot, (dx, dy) in zip(survivors, feet, offsets):
         centre = foot + 0.5 * height * u
-        top = foot + 1.25 * height * u + (radius + 0.15 * height) * side
+        top = foot + 1.25 * height * u + dx * along + dy * side
         rgba = MOVING_RGBA if s.moving else STILL_RGBA
         out.append(MarkerSpec("cylinder", NS_BODY, int(s.id), tuple(float(v) for v in centre),
                               q, (2 * radius, 2 * radius, height), rgba))
         out.append(MarkerSpec("text", NS_LABEL, int(s.id), tuple(float(v) for v in top),
-                              (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.3 * height), LABEL_RGBA,
+                              (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, text_h), LABEL_RGBA,
                               label(s)))
     return out
+
+
+def label_offsets(centres: Sequence[Tuple[float, float]], widths: Sequence[float],
+                  text_h: float, radius: float, gap: float) -> List[Tuple[float, float]]:
+    """Where each label's centre goes relative to its cylinder, in a top view's 2-D
+    coordinates (x: along the text, y: across it), greedily in order: candidate spots on
+    rings around the cylinder (``gap`` away on the +y side first, as before), each scored by
+    the area its box covers of the cylinders and the labels already placed; the first
+    spot covering nothing wins, else the one covering least."""
+    discs = [(cx - radius, cy - radius, cx + radius, cy + radius) for cx, cy in centres]
+    placed = []      # type: List[Tuple[float, float, float, float]]
+    out = []
+    for k, ((cx, cy), w) in enumerate(zip(centres, widths)):
+        best = None
+        for ring in (1.0, 2.0, 3.0):
+            for ux, uy in ((0, 1), (1, 1), (-1, 1), (1, 0), (-1, 0), (0, -1), (1, -1), (-1, -1)):
+                dx = ux * (ring * gap + 0.5 * w) if ux else 0.0
+                dy = uy * (ring * gap + 0.5 * text_h) if uy else 0.0
+                box = (cx + dx - 0.5 * w, cy + dy - 0.5 * text_h,
+                       cx + dx + 0.5 * w, cy + dy + 0.5 * text_h)
+                cost = sum(_overlap(box, d) for i, d in enumerate(discs) if i != k) + \
+                    sum(_overlap(box, b) for b in placed)
+                if best is None or cost < best[0] - 1e-12:
+                    best = (cost, (dx, dy), box)
+                if cost == 0.0:
+                    break
+            if best[0] == 0.0:
+                break
+        placed.append(best[2])
+        out.append(best[1])
+    return out
+
+
+def _overlap(a, b) -> float:
+    """The area two boxes (x0, y0, x1, y1) share."""
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    return w * h if w > 0 and h > 0 else 0.0
 
 
 def markers_msg(header: Header, specs: Sequence[MarkerSpec]) -> MarkerArray:
