@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from rescue_vslam.slam.geometry import camera_centre
+from rescue_vslam.slam.geometry import camera_centre, make_T
 
 
 def _rot_y(deg):
@@ -35,10 +35,7 @@ def _frame(camera, index, X, desc, T_cw):
 
 
 def _pose(R, centre):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = -R @ np.asarray(centre, dtype=np.float64)
-    return T
+    return make_T(R, -R @ np.asarray(centre, dtype=np.float64))
 
 
 def _held(camera, X, desc, true_prev, true_now, tracked_now, velocity=None):

@@ -22,7 +22,8 @@ from rescue_vslam.slam.background_ba import BackgroundBa, BaWorker
 from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
 from rescue_vslam.slam.features import Frame, OrbExtractor
-from rescue_vslam.slam.geometry import camera_centre, inv_T, motion_per_frame, rotation_angle_deg
+from rescue_vslam.slam.geometry import (camera_centre, inv_T, make_T, motion_per_frame,
+                                        rotation_angle_deg)
 from rescue_vslam.slam.initialisation import Initialiser
 from rescue_vslam.slam.keyframes import KeyframePolicy
 from rescue_vslam.slam.local_mapping import LocalMapper
@@ -60,14 +61,6 @@ TURN_CHECK_DEG = 1.0  # a tracked step turned this much is checked for a turn on
 TURN_HOLD_PARALLAX_PX = 6.0
 TURN_STILL_PX = 3.0  # a predicted step that moves the pixels less than this: standing still
 JOIN_KEYFRAMES = 12  # keyframes each side of a new map's start whose floor sets its scale
-
-
-def _pose_at(R: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """The world-to-camera pose with rotation R and camera centre ``centre``."""
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = -R @ centre
-    return T
 
 
 class SlamSystem:
@@ -302,7 +295,7 @@ class SlamSystem:
         X = self.map.pos[pids]
         R = frame.T_cw[:3, :3]
         centre = camera_centre(last.T_cw)
-        still = _pose_at(R, centre)
+        still = make_T(R, -R @ centre)              # the same rotation, no step
         # 1. does the tracked translation show in the tracked points' pixels at all? Under
         # twice the rotation test's tolerance the views cannot tell it from none (far scene)
         if self._pixel_gap(X, frame.T_cw, still) < TURN_HOLD_PARALLAX_PX:
@@ -313,14 +306,15 @@ class SlamSystem:
         v = self.tracker.velocity
         if v is not None:
             predicted = camera_centre(v @ last.T_cw)
-            if self._pixel_gap(X, _pose_at(R, predicted), still) >= TURN_STILL_PX:
+            if self._pixel_gap(X, make_T(R, -R @ predicted), still) >= TURN_STILL_PX:
                 return
         # 3. do the views show a rotation about the camera centre alone?
         motion = relative_motion(last, frame, self.camera, self.p.match_ratio,
                                  self.p.match_max_hamming, self.p.min_tracked_points)
         if motion is None or motion[1] is not None:
             return
-        frame.T_cw = _pose_at(motion[0] @ last.T_cw[:3, :3], centre)
+        R_views = motion[0] @ last.T_cw[:3, :3]
+        frame.T_cw = make_T(R_views, -R_views @ centre)
         self.held_centres.append(frame.index)
 
     def _pixel_gap(self, X: np.ndarray, T_a: np.ndarray, T_b: np.ndarray) -> float:
