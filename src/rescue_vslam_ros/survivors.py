@@ -1,7 +1,8 @@
 """Survivors as ROS messages (docs/interfaces.md §6): ``survivors`` (rescue_vslam/SurvivorArray)
 and ``survivors/markers`` (visualization_msgs/MarkerArray), and back to the rows of the
-recorder's files (survivors.csv and trajectory_tum.txt, in the SLAM world's axes). The markers' layout is plain data first (:func:`marker_layout`, one cylinder and one
-label per survivor), then messages (:func:`markers_msg`)."""
+recorder's files (survivors.csv and trajectory_tum.txt, in the SLAM world's axes). The
+markers' layout is plain data first (:func:`marker_layout`, one cylinder and one label per
+survivor), then messages (:func:`markers_msg`)."""
 
 from typing import Any, Callable, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -15,6 +16,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from rescue_vslam.msg import Survivor, SurvivorArray
 from rescue_vslam.survivors.live import LiveSurvivor
 from rescue_vslam.survivors.tracker import Survivor as LibSurvivor
+from rescue_vslam.viz.labels import label_offsets
 from rescue_vslam_ros import frames
 from rescue_vslam_ros.frames import quaternion_between
 
@@ -54,7 +56,8 @@ def marker_layout(survivors: Sequence, up: Optional[Sequence[float]] = None,
     plane's normal; default the map's z), orange when still, blue when moving, and above it
     a text label "S<id> <confidence>", beside the cylinder (first choice: the map's +y side,
     up in rviz's top view) where, seen from above, it covers no other cylinder and no label
-    already placed (:func:`label_offsets`). Marker ids are the survivors' ids, so each keeps its markers."""
+    already placed (:func:`rescue_vslam.viz.labels.label_offsets`). Marker ids are the
+    survivors' ids, so each keeps its markers."""
     u = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
     u = u / np.linalg.norm(u)
     q = quaternion_between([0.0, 0.0, 1.0], u)
@@ -79,44 +82,6 @@ def marker_layout(survivors: Sequence, up: Optional[Sequence[float]] = None,
                               (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, text_h), LABEL_RGBA,
                               label(s)))
     return out
-
-
-def label_offsets(centres: Sequence[Tuple[float, float]], widths: Sequence[float],
-                  text_h: float, radius: float, gap: float) -> List[Tuple[float, float]]:
-    """Where each label's centre goes relative to its cylinder, in a top view's 2-D
-    coordinates (x: along the text, y: across it), greedily in order: candidate spots on
-    rings around the cylinder (``gap`` away on the +y side first, as before), each scored by
-    the area its box covers of the cylinders and the labels already placed; the first
-    spot covering nothing wins, else the one covering least."""
-    discs = [(cx - radius, cy - radius, cx + radius, cy + radius) for cx, cy in centres]
-    placed = []      # type: List[Tuple[float, float, float, float]]
-    out = []
-    for k, ((cx, cy), w) in enumerate(zip(centres, widths)):
-        best = None
-        for ring in (1.0, 2.0, 3.0):
-            for ux, uy in ((0, 1), (1, 1), (-1, 1), (1, 0), (-1, 0), (0, -1), (1, -1), (-1, -1)):
-                dx = ux * (ring * gap + 0.5 * w) if ux else 0.0
-                dy = uy * (ring * gap + 0.5 * text_h) if uy else 0.0
-                box = (cx + dx - 0.5 * w, cy + dy - 0.5 * text_h,
-                       cx + dx + 0.5 * w, cy + dy + 0.5 * text_h)
-                cost = sum(_overlap(box, d) for i, d in enumerate(discs) if i != k) + \
-                    sum(_overlap(box, b) for b in placed)
-                if best is None or cost < best[0] - 1e-12:
-                    best = (cost, (dx, dy), box)
-                if cost == 0.0:
-                    break
-            if best[0] == 0.0:
-                break
-        placed.append(best[2])
-        out.append(best[1])
-    return out
-
-
-def _overlap(a, b) -> float:
-    """The area two boxes (x0, y0, x1, y1) share."""
-    w = min(a[2], b[2]) - max(a[0], b[0])
-    h = min(a[3], b[3]) - max(a[1], b[1])
-    return w * h if w > 0 and h > 0 else 0.0
 
 
 def markers_msg(header: Header, specs: Sequence[MarkerSpec]) -> MarkerArray:

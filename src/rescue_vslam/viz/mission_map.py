@@ -11,6 +11,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from rescue_vslam.io.outputs import atomic_write_bytes
+from rescue_vslam.viz.labels import box_overlap
 
 MAX_POINTS = 20000
 
@@ -80,13 +81,6 @@ _DIRECTIONS = ((1, 1), (1, -1), (-1, 1), (-1, -1), (0, 1), (0, -1), (1, 0), (-1,
 _RINGS = (12.0, 24.0, 40.0)
 
 
-def _overlap(a, b) -> float:
-    """Overlap area of two boxes (x0, y0, x1, y1)."""
-    w = min(a[2], b[2]) - max(a[0], b[0])
-    h = min(a[3], b[3]) - max(a[1], b[1])
-    return w * h if w > 0 and h > 0 else 0.0
-
-
 def place_labels(fig, ax, survivors) -> list:
     """Each survivor's label ("#id confidence [moving]") beside its disc where it covers no
     other disc and no label already placed: candidate spots around the disc, nearest first,
@@ -117,9 +111,9 @@ def place_labels(fig, ax, survivors) -> list:
                 oy = dy * ring * px - (h if dy < 0 else (h / 2 if dy == 0 else 0))
                 x0, y0 = centres[k][0] + ox, centres[k][1] + oy
                 cand = (x0, y0, x0 + w, y0 + h)
-                cost = sum(_overlap(cand, d) for d in discs) + sum(_overlap(cand, b)
+                cost = sum(box_overlap(cand, d) for d in discs) + sum(box_overlap(cand, b)
                                                                    for b in placed)
-                inside = _overlap(cand, (frame.x0, frame.y0, frame.x1, frame.y1))
+                inside = box_overlap(cand, (frame.x0, frame.y0, frame.x1, frame.y1))
                 cost += 2.0 * (w * h - inside)
                 cost += 1e-3 * ring                 # nearer is better among equals
                 if best is None or cost < best[0]:
