@@ -301,10 +301,14 @@ class LoopCloser:
         return closed
 
     # ---- correction ----
-    def _loop_group(self, kf: KeyFrame, cand: KeyFrame) -> List[KeyFrame]:
+    def _loop_group(self, kf: KeyFrame, cand: KeyFrame,
+                    cand_side: Optional[set] = None) -> List[KeyFrame]:
+        """``kf`` and its covisible keyframes, less the loop side (``cand_side``, made here
+        when not given)."""
         mp = self.map
         group = [kf] + [k for k in mp.best_covisible(kf, 30) if k.id != cand.id]
-        cand_side = self._cand_side(cand)
+        if cand_side is None:
+            cand_side = self._cand_side(cand)
         return [k for k in group if k.id not in cand_side]
 
     def _fuse(self, group: List[KeyFrame], cand: KeyFrame) -> None:
@@ -342,8 +346,8 @@ class LoopCloser:
         snap = MapSnapshot.take(mp)
         good = [k for k in mp.good_keyframes()]
         S_before = {k.id: inv_T(k.T_cw) for k in good}   # camera->world, scale 1
-        group = self._loop_group(kf, cand)
         cand_side = self._cand_side(cand)
+        group = self._loop_group(kf, cand, cand_side)
         S_init = dict(S_before)
         for g in group:
             S_init[g.id] = S @ S_before[g.id]
