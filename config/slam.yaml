@@ -87,12 +87,13 @@ reset_when_lost_keyframes: 5 # an integer >= 0
 # are held on (turned by the rotation alone when that explains them, else moved on at the last
 # velocity) until a new two-view start; the new map starts at that pose. Its scale: with
 # camera_height_m, measured from the floor near the join; without, that of the same cruising
-# speed, a guess. null turns it on only where the scale is measured: on rescue scenario seeds 0,
-# 7, 11 and 21 the offline mission then finds 11 of 16 standing people once, against 3 when a
-# turn on the spot loses the map for the rest of the run; on the evaluation set (no camera
-# height) the guessed scale raises the ATE 0.3 -> 2 % of path. Off by default: on ROS under load
-# the live path ran 5-70 m off after a new map in 2 of 5 demo runs (experiments.md, 2026-12-22).
-new_map_when_lost: false    # null or true or false
+# speed, a guess. null (the default) turns it on only where the scale is measured: on rescue
+# scenario seeds 0, 7, 11 and 21 the offline mission then finds 11 of 16 standing people once,
+# against 3 when a turn on the spot loses the map for the rest of the run; on the evaluation set
+# (no camera height) the guessed scale raises the ATE 0.3 -> 2 % of path. A floor must lie at
+# least its candidates' margin under the cameras: a tilted layer just under them once chained a
+# live map 450x too large (experiments.md, 2026-12-22).
+new_map_when_lost: null     # null or true or false
 
 # --- keyframes ---
 # translation since last keyframe, in units of median scene depth

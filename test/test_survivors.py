@@ -165,6 +165,25 @@ def test_ground_plane_rejects_a_steep_slope():
     assert fit_ground_plane(points, poses, rng=1, max_tilt_deg=50) is not None
 
 
+def test_a_tilted_layer_running_up_to_the_cameras_is_no_floor():
+    # seen in a live run: a layer tilted 16 degrees whose plane passes 0.0004 units under the
+    # cameras was taken for the floor, and the next map was chained 450x too large
+    rng = np.random.default_rng(4)
+    poses = np.array([camera_pose_g(x, 0.0, 0.0, 0.0) for x in np.linspace(-1.0, 1.0, 8)])
+    along, ahead = rng.uniform(-3, 3, 800), rng.uniform(0.5, 3.0, 800)
+    slope = math.tan(math.radians(16))
+    for through in (0.0, 0.6):          # the layer's height under the cameras
+        points = np.stack([along, through + ahead * slope, ahead], axis=1)
+        plane = fit_ground_plane(points, poses, rng=0)
+        if through == 0.0:
+            assert plane is None
+        else:                           # the same slope well under the cameras: a floor
+            assert plane is not None
+            expected = 0.6 * math.cos(math.radians(16))     # along the layer's normal
+            assert np.allclose([camera_height(plane, T[:3, 3]) for T in poses], expected,
+                               atol=0.01)
+
+
 def test_ransac_prefers_the_floor_to_a_big_table_top():
     rng = np.random.default_rng(5)
     h = 1.2

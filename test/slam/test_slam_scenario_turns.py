@@ -59,3 +59,20 @@ def test_a_new_map_is_handed_out_in_the_first_maps_frame(turn_scenario):
     ref = system.reference_keyframe()
     if ref is not None:
         assert np.allclose(ref[1], by_id[ref[0]])
+
+
+def test_the_cruising_speed_is_per_second_so_dropped_frames_do_not_change_it():
+    """A chained map's scale without floors makes the maps' cruising speeds equal; a live
+    camera whose frames are half dropped in one map steps twice as far per frame there (seen:
+    slam_node under load chained a map 2x short). Per second, both maps agree."""
+    from rescue_vslam.slam.system import _cruise_speed
+
+    def trajectory(times):
+        return [(i, t, np.block([[np.eye(3), np.array([[0.0], [0.0], [0.7 * t]])],
+                                 [np.zeros((1, 3)), np.ones((1, 1))]]))
+                for i, t in enumerate(times)]
+    every = trajectory(np.arange(0, 10, 0.1))
+    uneven = trajectory(np.cumsum(np.tile([0.1, 0.2, 0.2, 0.1], 20)))
+    assert _cruise_speed(every) == pytest.approx(0.7)
+    assert _cruise_speed(uneven) == pytest.approx(0.7)
+    assert _cruise_speed(every[:1]) == 0.0

@@ -341,8 +341,8 @@ class SlamSystem:
     def _dead_reckon(self, frame: Frame) -> None:
         """A pose for a lost frame, in this map's frame, from the last frame with one: turned
         by the rotation that alone explains their matches (a turn on the spot; the camera
-        centre stays), else moved by their essential matrix's motion with a cruising step of
-        this map for its length, else moved on at the last velocity. Kept relative to the last
+        centre stays), else moved by their essential matrix's motion as far as this map's
+        cruising speed goes in the time between them, else moved on at the last velocity. Kept relative to the last
         reference keyframe, as tracked frames are; not a tracked pose (state stays LOST, no
         matches for the re-fit at the end)."""
         last = self.tracker.last_frame
@@ -356,8 +356,10 @@ class SlamSystem:
             T_step = np.eye(4)
             T_step[:3, :3] = R
             if t_dir is not None:
-                # the direction from the views, the length of a cruising step of this map
-                T_step[:3, 3] = t_dir * _cruise_step(self._local_trajectory(last=100))
+                # the direction from the views, the length at this map's cruising speed
+                dt = frame.timestamp - last.timestamp
+                if dt > 0:
+                    T_step[:3, 3] = t_dir * dt * _cruise_speed(self._local_trajectory(last=100))
             T = T_step @ last.T_cw
         else:
             v = self.tracker.velocity if self.tracker.velocity is not None else np.eye(4)
@@ -610,16 +612,16 @@ class SlamSystem:
         pose its first camera had in the map before it. Its scale, which a monocular map
         cannot carry over a turn on the spot (no view in common), comes from the floor where
         ``camera_height_m`` is set and both maps have one near the join (the camera stands as
-        high above each map's floor), else from the camera's speed: the map's typical step (the 90th
-        percentile of its steps between consecutive frames, i.e. cruising) made equal to the
-        map before it's. Cached until the current map gains a keyframe or is corrected."""
+        high above each map's floor), else from the camera's speed: the map's cruising speed
+        (the 90th percentile of its speeds between consecutive frames) made equal to the map
+        before it's. Cached until the current map gains a keyframe or is corrected."""
         if not self.segments:
             return [(1.0, np.eye(3), np.zeros(3))]
         key = (len(self.segments), len(self.map.keyframes), self.map.correction_version)
         if self._frames_cache is not None and self._frames_cache[0] == key:
             return self._frames_cache[1]
         trajs = [seg["trajectory"] for seg in self.segments] + [self._local_trajectory()]
-        speeds = [_cruise_step(tr) for tr in trajs]
+        speeds = [_cruise_speed(tr) for tr in trajs]
         with self.map.lock:
             now = self._local_keyframe_poses()
             floor_now = _floor_near_join(self.map.alive_positions(),
@@ -802,9 +804,11 @@ def _floor_near_join(points: np.ndarray, poses_wc, params, last: bool
     return None
 
 
-def _cruise_step(trajectory: List[Tuple[int, float, np.ndarray]]) -> float:
-    """The 90th percentile of a trajectory's steps between consecutive frames (0 without
-    any): how far the camera goes per frame when it moves, in that map's units."""
-    steps = [float(np.linalg.norm(b[2][:3, 3] - a[2][:3, 3]))
-             for a, b in zip(trajectory, trajectory[1:]) if b[0] - a[0] == 1]
-    return float(np.percentile(steps, 90)) if steps else 0.0
+def _cruise_speed(trajectory: List[Tuple[int, float, np.ndarray]]) -> float:
+    """The 90th percentile of a trajectory's speeds between consecutive frames, in that
+    map's units per second (0 without any): how fast the camera goes when it moves. Per
+    second, not per frame: a live camera's frames come at uneven intervals (seen: slam_node
+    under load, half the frames of one stretch dropped, chained the next map 2x short)."""
+    speeds = [float(np.linalg.norm(b[2][:3, 3] - a[2][:3, 3])) / (b[1] - a[1])
+              for a, b in zip(trajectory, trajectory[1:]) if b[0] - a[0] == 1 and b[1] > a[1]]
+    return float(np.percentile(speeds, 90)) if speeds else 0.0

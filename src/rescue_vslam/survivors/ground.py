@@ -149,7 +149,7 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
     inliers, more than ``max_below_ratio`` of its inliers below it, fewer than
     ``min_peak_ratio`` times the points of the layer of the same width just above it (a wall
     whose foot is the lowest thing in the map is no floor), a tilt over ``max_tilt_deg`` or
-    the cameras not above it.
+    the cameras less than ``margin`` above it.
 
     The returned plane is global (``normal . x + offset = 0``) with its offset set so that the
     cameras' median height above it is the layer's depth below them.
@@ -223,7 +223,10 @@ def fit_ground_plane(points: np.ndarray, poses_wc, rng: SeedLike = None,
         return None
     if n_inl < min_peak_ratio * n_above:
         return None
-    if n @ up < cos_tilt or not d > 0:       # d: the cameras' height above the layer
+    # d: the cameras' height above the layer. A tilted layer can run up to the cameras
+    # (seen: a 16° layer 0.0004 units under them, chaining the next map 450x too large);
+    # what lies under ``margin`` is no floor, as for the candidates
+    if n @ up < cos_tilt or not d > mar:
         return None
     offset = d - float(np.median(centres @ n))
     return GroundPlane(n, offset, n_inl, n_inl / float(n_cand))
