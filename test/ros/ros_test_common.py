@@ -103,6 +103,19 @@ def free_port():
     return port
 
 
+def scenario_dir(seed, frames, env_var=None):
+    """A rescue scenario folder of ``frames`` frames of ``seed``, generated into .cache/data/
+    the first time (a few seconds to half a minute) and reused; ``env_var`` names an
+    environment variable that points to another folder instead."""
+    path = (os.environ.get(env_var) if env_var else None) or os.path.join(
+        PACKAGE_ROOT, ".cache", "data", "scenario_seed%d_f%d" % (seed, frames))
+    if not os.path.isfile(os.path.join(path, "scenario.json")):
+        subprocess.run([sys.executable, "-m", "rescue_vslam.scenario", "--seed", str(seed),
+                        "--frames", str(frames), "--out", path, "--overwrite", "--quiet"],
+                       check=True, timeout=200)
+    return path
+
+
 def run_to_end(command, timeout, env=None):
     """Run ``command`` (stdout and stderr together) until it ends or ``timeout`` seconds, when
     it is terminated: (output, ended by itself, return code)."""

@@ -13,8 +13,6 @@ The scenario is generated once into .cache/data/ (a few seconds) and reused."""
 import json
 import os
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 import unittest
@@ -33,22 +31,12 @@ RATE = 5.0
 LAUNCH = os.path.join(common.HERE, "survivors_pipeline.launch")
 
 
-def scenario_dir():
-    path = os.path.join(common.PACKAGE_ROOT, ".cache", "data",
-                        "scenario_seed%d_f%d" % (SEED, FRAMES))
-    if not os.path.isfile(os.path.join(path, "scenario.json")):
-        subprocess.run([sys.executable, "-m", "rescue_vslam.scenario", "--seed", str(SEED),
-                        "--frames", str(FRAMES), "--out", path, "--overwrite", "--quiet"],
-                       check=True, timeout=200)
-    return path
-
-
 class SlamNewMapTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         from rescue_vslam.scenario.generator import load
         rospy.init_node("test_slam_new_map")
-        cls.scenario = load(scenario_dir())
+        cls.scenario = load(common.scenario_dir(SEED, FRAMES))
         info = json.load(open(os.path.join(cls.scenario.path, "scenario.json")))
         cls.work = tempfile.mkdtemp(prefix="rescue_new_map_test_")
         cls.paths = common.Collector("slam/path", Path, queue_size=10, buff_size=2 ** 24)

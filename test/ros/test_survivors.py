@@ -15,7 +15,6 @@ import csv
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,23 +38,12 @@ MATCH_M = 1.5       # a survivor this near a person of the ground truth is that 
 HEADER = "id,x,y,z,first_frame,last_frame,frames_seen,best_confidence,moving"
 
 
-def scenario_dir():
-    """The scenario folder (generated into .cache/data/ the first time)."""
-    path = os.environ.get("RESCUE_SURVIVORS_SCENARIO") or os.path.join(
-        common.PACKAGE_ROOT, ".cache", "data", "scenario_seed%d_f%d" % (SEED, FRAMES))
-    if not os.path.isfile(os.path.join(path, "scenario.json")):
-        subprocess.run([sys.executable, "-m", "rescue_vslam.scenario", "--seed", str(SEED),
-                        "--frames", str(FRAMES), "--out", path, "--overwrite", "--quiet"],
-                       check=True, timeout=200)
-    return path
-
-
 class SurvivorsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         from rescue_vslam.scenario.generator import load
         rospy.init_node("test_survivors")
-        cls.scenario = load(scenario_dir())
+        cls.scenario = load(common.scenario_dir(SEED, FRAMES, "RESCUE_SURVIVORS_SCENARIO"))
         info = json.load(open(os.path.join(cls.scenario.path, "scenario.json")))
         cls.work = tempfile.mkdtemp(prefix="rescue_survivors_test_")
         clip = os.path.join(cls.work, "images")
