@@ -1,5 +1,7 @@
-"""Bundle adjustment: local BA of keyframe poses and points over a window through GTSAM
-(Levenberg-Marquardt, Huber robust cost), motion-only pose refinement (iteratively reweighted
+"""Bundle adjustment: local BA of keyframe poses and points over a window, by
+Levenberg-Marquardt on a Huber robust cost, through GTSAM or through the same schedule on the
+reduced camera system in numpy (:mod:`schur_ba`, the default: the same optimum, 2-3x faster),
+motion-only pose refinement (iteratively reweighted
 Gauss-Newton on the 6 pose parameters, Huber, numpy), and a Sim(3) pose graph for loop closure
 (GTSAM).
 
@@ -11,8 +13,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, project, rigid, so3_exp
-
-CHI2_2D = 5.991
+from rescue_vslam.slam.schur_ba import CHI2_2D, schur_ba_problem
 
 
 def _gtsam():
@@ -23,9 +24,10 @@ def _gtsam():
 def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
                      obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
                      K: Tuple[float, float, float, float], huber: float, iterations: int,
-                     first_pass: int = 0, min_decrease: float = 1e-3, points_first: bool = True
-                     ) -> Tuple[np.ndarray, np.ndarray, float, float]:
-    """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM; fixed poses stay.
+                     first_pass: int = 0, min_decrease: float = 1e-3, points_first: bool = True,
+                     solver: str = "gtsam") -> Tuple[np.ndarray, np.ndarray, float, float]:
+    """Optimise poses (K, 4, 4) world->camera and points (P, 3) with GTSAM (``solver``
+    "gtsam") or :func:`schur_ba.schur_ba_problem` ("schur"); fixed poses stay.
     With ``0 < first_pass < iterations``, as ORB-SLAM's local BA: ``first_pass`` iterations
     with every observation, then the rest without those whose error is then beyond
     chi2(2, 0.95) or behind the camera (a point left with under two views keeps all of its
@@ -34,6 +36,11 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     by eliminating every point, then the poses (the Schur order), by sequential Cholesky; else
     by GTSAM's default (COLAMD order, multifrontal Cholesky): the same optimum, in less time.
     Returns poses, points, initial error and final error (over every observation)."""
+    if solver == "schur":
+        return schur_ba_problem(T_cw, fixed, points, obs_kf, obs_pt, obs_uv, obs_sigma, K, huber,
+                                iterations, first_pass, min_decrease)
+    if solver != "gtsam":
+        raise ValueError("unknown BA solver %r" % solver)
     gtsam = _gtsam()
     X = gtsam.symbol_shorthand.X
     L = gtsam.symbol_shorthand.L

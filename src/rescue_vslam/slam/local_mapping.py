@@ -262,7 +262,8 @@ class LocalMapper:
                 return None
             args = (poses, fixed, mp.pos[pts].copy(), obs_kf, obs_pt, uv, sigma, self.K4,
                     self.p.ba_huber_px, iterations or self.p.ba_iterations,
-                    self.p.ba_first_pass_iterations, self.p.ba_min_relative_decrease)
+                    self.p.ba_first_pass_iterations, self.p.ba_min_relative_decrease, True,
+                    self.p.ba_solver)
             return BaJob(kfs, pts, obs_idx, args, mp.correction_version)
 
     def solve_ba(self, job: BaJob, runner: Optional[Callable] = None):
