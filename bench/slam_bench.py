@@ -110,12 +110,13 @@ def run(results: Dict[str, Any]) -> None:
         "threaded": s["threaded"],
         "note": ("wall time per stage. features: the prefetch thread (overlaps tracking); "
                  "matching/pose/mapping/loop_detection: the tracking thread; local_ba: the "
-                 "background thread waiting on the GTSAM worker process; global_ba: once at "
+                 "background thread waiting on the BA worker process; global_ba: once at "
                  "the end (not in fps)"),
     }
     # the execution designs measured against each other (what config/slam.yaml chose)
     variants = {}
     for name, n_runs, ov in (("sync (threaded: false)", 1, {"threaded": False}),
+                             ("GTSAM BA (ba_solver: gtsam)", 3, {"ba_solver": "gtsam"}),
                              ("mapping thread (local_mapping_thread: true)", 3,
                               {"local_mapping_thread": True})):
         rs = runs(n_runs, **ov)
@@ -137,12 +138,74 @@ def run(results: Dict[str, Any]) -> None:
         "ate_baseline_over_slam": round(vo_ate / max(med_ate, 1e-9), 2),
         "fps_slam_over_baseline": round(med_fps / max(out["baseline_vo"]["fps"], 1e-9), 2),
     }
+    out["ba_solvers"] = ba_solvers()
     out["held_out"] = held_out_variants(DATA)
     out["targets"] = {"ate_le_0.10_every_run": bool(out["slam"]["ate_rmse_m"]["max"] <= 0.10),
                       "pose_ge_90pct_every_run": bool(out["slam"]["pose_percent"]["min"] >= 90),
                       "fps_ge_15_every_run": bool(out["slam"]["fps"]["min"] >= 15.0)}
     results["slam"] = out
     _print_table(out)
+
+
+def _ba_window(seed: int, n_kf: int = 10, n_fixed: int = 3, n_pt: int = 2000):
+    """A local-BA problem the size of the rescue scenario's (10 keyframes, 3 fixed, 2000
+    points, about 8 views each): a camera walking forwards past points 3-15 m ahead, 1 px
+    noise, 5 % of the observations 20-60 px off, the free poses and the points perturbed."""
+    from rescue_vslam.slam.geometry import make_T, so3_exp
+    rng = np.random.default_rng(seed)
+    K = (500.0, 500.0, 320.0, 240.0)
+    T = np.array([make_T(so3_exp(rng.normal(0, 0.03, 3)),
+                         -np.array([0.1 * rng.normal(), 0.02 * rng.normal(), 0.3 * i]))
+                  for i in range(n_kf)])
+    X = np.c_[rng.uniform(-4, 4, n_pt), rng.uniform(-2, 2, n_pt), rng.uniform(3, 15, n_pt)]
+    kf, pt, uv = [], [], []
+    for i, Ti in enumerate(T):
+        Xc = X @ Ti[:3, :3].T + Ti[:3, 3]
+        u = K[0] * Xc[:, 0] / Xc[:, 2] + K[2]
+        v = K[1] * Xc[:, 1] / Xc[:, 2] + K[3]
+        seen = np.flatnonzero((Xc[:, 2] > 0.5) & (abs(u - 320) < 320) & (abs(v - 240) < 240))
+        kf += [i] * len(seen)
+        pt += seen.tolist()
+        uv += np.c_[u[seen], v[seen]].tolist()
+    kf, pt, uv = np.array(kf), np.array(pt), np.array(uv) + rng.normal(0, 1.0, (len(kf), 2))
+    bad = rng.random(len(uv)) < 0.05
+    ang = rng.uniform(0, 2 * np.pi, bad.sum())
+    uv[bad] += rng.uniform(20, 60, bad.sum())[:, None] * np.c_[np.cos(ang), np.sin(ang)]
+    fixed = np.arange(n_kf) < n_fixed
+    T0 = T.copy()
+    for i in range(n_fixed, n_kf):
+        T0[i] = make_T(so3_exp(rng.normal(0, 0.005, 3)), rng.normal(0, 0.02, 3)) @ T[i]
+    sigma = 1.2 ** rng.integers(0, 8, len(kf))
+    return (T0, fixed, X + rng.normal(0, 0.05, X.shape), kf, pt, uv, sigma, K, 2.45, 10, 5,
+            1e-3, True)
+
+
+def ba_solvers(seeds: int = 5) -> Dict[str, Any]:
+    """``ba_solver`` schur against gtsam on the same generated local-BA problems: time per
+    BA (median over the seeds, each the best of 3), their ratio, and how far the results
+    differ."""
+    import time
+    from rescue_vslam.slam.bundle_adjustment import local_ba_problem
+    times: Dict[str, list] = {"schur": [], "gtsam": []}
+    d_pose, d_cost = [], []
+    for seed in range(seeds):
+        args = _ba_window(seed)
+        res = {}
+        for solver in ("gtsam", "schur"):
+            best = float("inf")
+            for _ in range(3):
+                t0 = time.perf_counter()
+                res[solver] = local_ba_problem(*args, solver=solver)
+                best = min(best, time.perf_counter() - t0)
+            times[solver].append(best)
+        d_pose.append(float(np.abs(res["gtsam"][0] - res["schur"][0]).max()))
+        d_cost.append(abs(res["gtsam"][3] - res["schur"][3]) / res["gtsam"][3])
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    return {"problems": seeds, "observations": int(len(_ba_window(0)[3])),
+            "ms_per_ba": {k: round(1e3 * v, 1) for k, v in med.items()},
+            "speedup_schur_over_gtsam": round(med["gtsam"] / med["schur"], 2),
+            "max_pose_difference": float("%.2g" % max(d_pose)),
+            "max_relative_cost_difference": float("%.2g" % max(d_cost))}
 
 
 def held_out_variants(src: str) -> Dict[str, Any]:
@@ -203,6 +266,13 @@ def _print_table(out: Dict[str, Any]) -> None:
           % (out["ratio"]["ate_baseline_over_slam"], out["ratio"]["fps_slam_over_baseline"]))
     print("ms per frame by stage: " + ", ".join("%s %.1f" % kv
                                                 for kv in s["stage_ms_per_frame"].items()))
+    b2 = out.get("ba_solvers")
+    if b2:
+        print("local BA, %d generated problems of %d observations: schur %.1f ms, gtsam %.1f ms "
+              "(%.2fx); results differ by %.1g in pose, %.1g of the cost"
+              % (b2["problems"], b2["observations"], b2["ms_per_ba"]["schur"],
+                 b2["ms_per_ba"]["gtsam"], b2["speedup_schur_over_gtsam"],
+                 b2["max_pose_difference"], b2["max_relative_cost_difference"]))
     h = out.get("held_out")
     if h:
         print("held-out variants of the clip (one run each): ATE [m] | fps | pose % | VO ATE [m]")
