@@ -69,3 +69,24 @@ def test_broken_model_files(tmp_path):
     junk.write_bytes(b"not a network")
     with pytest.raises(InputError, match="model unreadable"):
         Detector(str(junk))
+
+
+def test_a_thread_limit_gives_the_same_people_on_fewer_cores(detector, assets_dir):
+    """The mission's detector leaves a core to SLAM: OpenVINO compiled again with
+    INFERENCE_NUM_THREADS, PyTorch's threads set; the same people, to a tenth of a pixel."""
+    import torch
+    before = torch.get_num_threads()
+    frame = cv2.imread(os.path.join(assets_dir, "bus.jpg"))
+    try:
+        limited = Detector(detector.model_path, 0.25, [0], threads=1)
+        assert limited.threads == 1 and torch.get_num_threads() == 1
+        backend = limited.model.predictor.model
+        if getattr(backend, "xml", False):
+            assert backend.ov_compiled_model.get_property("INFERENCE_NUM_THREADS") == 1
+        found, expected = limited.detect(frame), detector.detect(frame)
+    finally:
+        torch.set_num_threads(before)
+    assert len(found) == len(expected) == 4
+    for a, b in zip(found, expected):
+        assert np.allclose([a.x1, a.y1, a.x2, a.y2], [b.x1, b.y1, b.x2, b.y2], atol=0.1)
+        assert abs(a.confidence - b.confidence) < 1e-3

@@ -98,8 +98,11 @@ def run_mission(source: str, calib: str, out_dir="out/mission",
     mask = read_mask(mask_path, width, height) if mask_path else None
     occupancy = build_occupancy(mask, cfg.nav_rows, cfg.nav_cols)
     gt_poses = read_kitti_poses(gt) if gt else None
+    # the detector leaves a core to SLAM's tracking: OpenVINO's latency mode would keep every
+    # core busy for its 37 ms a frame (docs/experiments.md, "The detector on one core")
+    threads = max(1, (os.cpu_count() or 2) - 1)
     detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes,
-                                     model_sha256=cfg.model_sha256)
+                                     model_sha256=cfg.model_sha256, threads=threads)
     system = SlamSystem(camera, params, vocabulary_for(params), seed)
     tracker = SurvivorTracker(fps=fps)
     view = MetricView(system, params.camera_height_m, seed, warn=warn)

@@ -88,13 +88,30 @@ def check_model_path(path: str) -> str:
     return path
 
 
+def limit_inference_threads(model, threads: int) -> int:
+    """Run ``model`` (an ultralytics.YOLO that has predicted once) on ``threads`` CPU threads:
+    PyTorch's thread count (the whole process: Ultralytics' pre- and post-processing, and
+    .pt models), and for an OpenVINO export its compiled model again, for the CPU device
+    with INFERENCE_NUM_THREADS (Ultralytics compiles it for AUTO with no thread limit).
+    Returns ``threads``."""
+    import torch
+    torch.set_num_threads(threads)
+    backend = getattr(getattr(model, "predictor", None), "model", None)
+    if getattr(backend, "xml", False) and getattr(backend, "ov_model", None) is not None:
+        import openvino as ov
+        backend.ov_compiled_model = ov.Core().compile_model(
+            backend.ov_model, "CPU",
+            {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_NUM_THREADS": threads})
+    return threads
+
+
 class Detector:
     """YOLO detector keeping ``classes`` (COCO ids; person = 0) at ``min_conf`` or above.
     With ``model_sha256``, a model whose SHA-256 differs is an InputError before it loads."""
 
     def __init__(self, model_path: Optional[str] = None, min_conf: float = 0.25,
                  classes: Optional[Sequence[int]] = (0,), imgsz: Optional[int] = None,
-                 model_sha256: Optional[str] = None):
+                 model_sha256: Optional[str] = None, threads: Optional[int] = None):
         self.model_path = check_model_path(model_path or default_model_path())
         # (imported here: `python -m rescue_vslam.detection.model_hash` then runs cleanly)
         from rescue_vslam.detection.model_hash import check_model_sha256
@@ -111,6 +128,9 @@ class Detector:
         except Exception as exc:  # Ultralytics raises many types for a bad file
             raise InputError("model unreadable: %s (%s)" % (self.model_path,
                                                             str(exc).splitlines()[0] if str(exc) else type(exc).__name__))
+        self.threads = None
+        if threads:
+            self.threads = limit_inference_threads(self.model, int(threads))
 
     def predict_kwargs(self) -> dict:
         kwargs = dict(conf=self.min_conf, classes=self.classes, batch=1, verbose=False)
