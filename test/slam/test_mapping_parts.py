@@ -2,6 +2,7 @@
 Gauss-Newton pose refinement, the background local BA, prefetched features, one BLAS thread."""
 
 import threading
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -164,6 +165,29 @@ def test_prefetched_frames_keep_order_and_extract_in_another_thread():
     assert [f.value for f in frames] == list(range(7))
     assert [round(f.timestamp, 6) for f in frames] == [round(i / 10.0, 6) for i in range(7)]
     assert all(name != threading.main_thread().name for name, _ in seen)
+
+
+def test_prefetched_runs_up_to_depth_items_ahead_in_order_and_stops_early():
+    """With depth 3 the worker gets up to three items ahead of the caller, never more, the
+    results come in order, and a caller that stops early stops the work."""
+    from rescue_vslam.app.slam_mode import prefetched
+    done = []
+    def work(i):
+        done.append(i)
+        return i * 10
+
+    results = prefetched(iter(range(20)), work, depth=3)
+    assert next(results) == 0
+    deadline = time.time() + 5.0
+    while len(done) < 4 and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.1)
+    assert done == [0, 1, 2, 3]      # item 0 taken, 1-3 ahead, 4 not started
+    assert [next(results) for _ in range(4)] == [10, 20, 30, 40]
+    results.close()
+    n = len(done)
+    time.sleep(0.1)
+    assert len(done) == n <= 8       # no more than was queued, and nothing after the stop
 
 
 def test_blas_limited_when_openblas_is_loaded():

@@ -60,6 +60,12 @@ def label_survivors(image: np.ndarray, detections, ids: Mapping[int, int]) -> np
     return out
 
 
+# frames detected and extracted ahead of tracking (~1 MB each at 640x480): with one, the two
+# threads wait for each other on every swing of either (docs/experiments.md, "Detection
+# further ahead of tracking")
+PREFETCH_DEPTH = 16
+
+
 def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: float):
     """(index, BGR image, detections, SLAM frame) per image; the next one is read, detected
     and extracted in a second thread while the caller tracks the current one."""
@@ -69,7 +75,7 @@ def _detect_and_extract(system: SlamSystem, detector: Detector, frames, fps: flo
         boxes = np.array([[d.x1, d.y1, d.x2, d.y2] for d in detections]).reshape(-1, 4)
         return index, image, detections, system.extract(image, index / fps, people=boxes)
 
-    return prefetched(frames, work, "detect-extract")
+    return prefetched(frames, work, "detect-extract", depth=PREFETCH_DEPTH)
 
 
 def run_mission(source: str, calib: str, out_dir="out/mission",

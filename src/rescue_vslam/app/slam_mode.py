@@ -7,6 +7,7 @@ done (without the final bundle adjustment)."""
 import os
 import sys
 import time
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, Dict, Iterator, Mapping, Optional, Tuple
 
@@ -124,21 +125,27 @@ def run_slam(source: str, calib: str, out_dir="out/slam",
 
 
 def prefetched(items: Iterator[Any], work: Callable[[Any], Any],
-               name: str = "prefetch") -> Iterator[Any]:
-    """``work(item)`` for each item, in order, the next one computed in a second thread while
-    the caller uses the current one (OpenCV and OpenVINO release the GIL)."""
+               name: str = "prefetch", depth: int = 1) -> Iterator[Any]:
+    """``work(item)`` for each item, in order, computed in a second thread up to ``depth``
+    items ahead of the one the caller uses (OpenCV and OpenVINO release the GIL). More than
+    one ahead evens out the two threads' frame-to-frame swings (a lost frame costs tracking
+    twice a tracked one): each waits less for the other."""
     def next_result() -> Any:
         item = next(items, _END)
         return _END if item is _END else work(item)
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix=name) as pool:
-        pending = pool.submit(next_result)
-        while True:
-            result = pending.result()
-            if result is _END:
-                return
-            pending = pool.submit(next_result)
-            yield result
+        pending = deque(pool.submit(next_result) for _ in range(max(1, depth)))
+        try:
+            while True:
+                result = pending.popleft().result()
+                if result is _END:
+                    return
+                pending.append(pool.submit(next_result))
+                yield result
+        finally:
+            for future in pending:  # a caller that stops early waits for one item, not all
+                future.cancel()
 
 
 _END = object()
