@@ -88,6 +88,13 @@ def check_model_path(path: str) -> str:
     return path
 
 
+def beside_slam_threads() -> int:
+    """Inference threads for a detector that shares the machine with SLAM in one process (the
+    mission): all cores but one, which SLAM's tracking keeps (docs/experiments.md, "The
+    detector on one core")."""
+    return max(1, (os.cpu_count() or 2) - 1)
+
+
 def limit_inference_threads(model, threads: int) -> int:
     """Run ``model`` (an ultralytics.YOLO that has predicted once) on ``threads`` CPU threads:
     PyTorch's thread count (the whole process: Ultralytics' pre- and post-processing, and
