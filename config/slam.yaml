@@ -41,6 +41,14 @@ init_min_consistent: 0.5    # a number in [0, 1]
 init_agreement_translation_deg: 30.0 # a number in [0, 180]
 # rotation agreement of the fundamental and 5-point essential matrices
 init_agreement_rotation_deg: 3.0 # a number in [0, 180]
+# on a disagreement, take the 5-point motion if it held since the frame before. Where the
+# fundamental matrix's and the 5-point motions disagree: against the same reference, this
+# frame's and the previous frame's 5-point motions agree (init_agreement_*) and their
+# fundamental-matrix motions do not: the estimate that holds from frame to frame is the one the
+# matches support, the one that jumps is RANSAC's noise. On a forward walk the fundamental
+# matrix is often the wrong one (translation 60-120 deg off) and the start waited 30+ frames.
+# false: a disagreement always waits.
+init_consecutive_five_point: true # true or false
 # frames before the reference frame is replaced
 init_max_reference_age: 20  # an integer >= 1
 # metres of median scene depth (null: map scaled to median depth 1)

@@ -196,3 +196,77 @@ def test_a_start_is_refused_when_the_fundamental_matrix_motion_disagrees_with_th
     # the agreement rule is what refuses it
     lax = load_params(None, {"init_min_parallax_deg": 0.0, "init_agreement_translation_deg": 40.0})
     assert Initialiser(CAM, lax)._reconstruct(p1, p2)[0] is not None
+
+
+def _two_frames_after(rng, n=400):
+    """A reference and two frames of a forward walk (the true motion is the same to the
+    2nd and 3rd frame up to pixel noise), their matches through identical descriptors."""
+    R, t, p1, p2 = _forward_pair(rng)
+    desc = rng.integers(0, 256, (len(p1), 32), dtype=np.uint8)
+    frames = [_frame_of(0, p1, desc), _frame_of(1, p2, desc),
+              _frame_of(2, p2 + rng.normal(0, 0.2, p2.shape), desc)]
+    return R, t, frames
+
+
+def _motion_patch(monkeypatch, fundamental_turn_deg, five_turn_deg):
+    """The fundamental matrix's motion and the 5-point one each with its translation turned
+    about the vertical by the angle given for that call (a list, one angle per frame)."""
+    import rescue_vslam.slam.initialisation as initialisation
+    real_best, real_five = initialisation._best_motion, initialisation.five_point_motion
+    calls = {"f": 0, "5": 0}
+
+    def turned(t, deg):
+        return so3_exp(np.array([0.0, np.radians(deg), 0.0])) @ np.ravel(t)
+
+    def best(hyps, K, q1, q2):
+        R, t, check, second = real_best(hyps, K, q1, q2)
+        deg = fundamental_turn_deg[min(calls["f"], len(fundamental_turn_deg) - 1)]
+        calls["f"] += 1
+        return R, turned(t, deg), check, second
+
+    def five(K, q1, q2, min_points):
+        monkeypatch.setattr(initialisation, "_best_motion", real_best)
+        try:
+            inl, (R5, t5, check, second) = real_five(K, q1, q2, min_points)
+        finally:
+            monkeypatch.setattr(initialisation, "_best_motion", best)
+        deg = five_turn_deg[min(calls["5"], len(five_turn_deg) - 1)]
+        calls["5"] += 1
+        return inl, (R5, turned(t5, deg), check, second)
+
+    monkeypatch.setattr(initialisation, "_best_motion", best)
+    monkeypatch.setattr(initialisation, "five_point_motion", five)
+
+
+def test_a_five_point_motion_that_holds_while_the_fundamental_one_jumps_starts_the_map(
+        monkeypatch):
+    """A forward walk whose fundamental matrix comes out 70 deg off one way, then the other
+    (as on a rescue scenario's first metres) while the 5-point motion stays true: the first
+    disagreement waits, the second frame starts on the 5-point motion; with the key off, both
+    wait."""
+    R, t, frames = _two_frames_after(np.random.default_rng(11))
+    params = load_params(None, {"init_min_parallax_deg": 0.0})
+    _motion_patch(monkeypatch, [70.0, -70.0], [0.0])
+    init = Initialiser(CAM, params)
+    assert init.try_initialise(frames[0]) is None
+    assert init.try_initialise(frames[1]) is None
+    res = init.try_initialise(frames[2])
+    assert res is not None
+    R_got, t_got = res.T_cw[:3, :3], res.T_cw[:3, 3] / np.linalg.norm(res.T_cw[:3, 3])
+    assert motions_agree(R, t, R_got, t_got, 10.0, 1.0)
+
+    monkeypatch.undo()
+    _motion_patch(monkeypatch, [70.0, -70.0], [0.0])
+    off = Initialiser(CAM, load_params(None, {"init_min_parallax_deg": 0.0,
+                                              "init_consecutive_five_point": False}))
+    assert [off.try_initialise(f) for f in frames] == [None, None, None]
+
+
+def test_a_disagreement_where_both_motions_hold_still_waits(monkeypatch):
+    """The 5-point motion 50 deg off on both frames and the fundamental matrix's true on
+    both: each estimate holds, neither is preferred, the start waits."""
+    _, _, frames = _two_frames_after(np.random.default_rng(12))
+    _motion_patch(monkeypatch, [0.0], [50.0])
+    init = Initialiser(CAM, load_params(None, {"init_min_parallax_deg": 0.0}))
+    assert [init.try_initialise(f) for f in frames] == [None, None, None]
+    assert init.reference is frames[0]

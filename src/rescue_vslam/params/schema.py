@@ -107,6 +107,15 @@ class SlamParams(Section):
     init_agreement_rotation_deg: float = key(
         3.0, "rotation agreement of the fundamental and 5-point essential matrices",
         lo=0, hi=180)
+    init_consecutive_five_point: bool = key(
+        True, "on a disagreement, take the 5-point motion if it held since the frame before",
+        note="Where the fundamental matrix's and the 5-point motions disagree: against the "
+             "same reference, this frame's and the previous frame's 5-point "
+             "motions agree (init_agreement_*) and their fundamental-matrix motions do not: "
+             "the estimate that holds from frame to frame is the one the matches support, the "
+             "one that jumps is RANSAC's noise. On a forward walk the fundamental matrix is "
+             "often the wrong one (translation 60-120 deg off) and the start waited 30+ "
+             "frames. false: a disagreement always waits.")
     init_max_reference_age: int = key(20, "frames before the reference frame is replaced", lo=1)
     metric_depth_prior: Optional[float] = key(
         None, "metres of median scene depth (null: map scaled to median depth 1)", lo=0,

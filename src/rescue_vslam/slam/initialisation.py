@@ -148,10 +148,15 @@ class Initialiser:
         # once it exists
         self.history = []  # type: List[Frame]
         self.last_model = ""
+        # the latest pair's motions: ((reference, frame index), fundamental (R, t), 5-point
+        # (R, t)), and the pair being reconstructed
+        self._five = None  # type: Optional[tuple]
+        self._pair = (-1, -1)
 
     def reset(self) -> None:
         self.reference = None
         self.history = []
+        self._five = None
 
     def try_initialise(self, frame: Frame) -> Optional[InitResult]:
         p = self.p
@@ -169,6 +174,7 @@ class Initialiser:
             return None
         p1 = ref.uv[pairs[:, 0]]
         p2 = frame.uv[pairs[:, 1]]
+        self._pair = (ref.index, frame.index)
         res, failure = self._reconstruct(p1, p2)
         if failure == FEW_MODEL_INLIERS:
             # the matches to the reference no longer support a two-view model: it has gone
@@ -186,6 +192,20 @@ class Initialiser:
         T = make_T(R, t * scale)
         self.last_model = model
         return InitResult(T, X * scale, pairs[good, 0], pairs[good, 1], model, par)
+
+    def _five_point_holds(self, previous: Optional[tuple]) -> bool:
+        """``init_consecutive_five_point``: against the same reference as the frame before,
+        the 5-point motion is the one that held from that frame to this (they agree), and the
+        fundamental matrix's did not (see the key's note)."""
+        if not self.p.init_consecutive_five_point or previous is None:
+            return False
+        pair, fundamental, five = previous
+        if pair != (self._pair[0], self._pair[1] - 1):
+            return False
+        _, (R_f, t_f), (R_5, t_5) = self._five
+        bounds = (self.p.init_agreement_translation_deg, self.p.init_agreement_rotation_deg)
+        return motions_agree(five[0], five[1], R_5, t_5, *bounds) \
+            and not motions_agree(fundamental[0], fundamental[1], R_f, t_f, *bounds)
 
     def _reconstruct(self, p1: np.ndarray, p2: np.ndarray):
         """(R, t, points, good, parallax, model), "" when a motion is accepted; else None and
@@ -227,9 +247,12 @@ class Initialiser:
             five = five_point_motion(K, p1, p2, p.init_min_points)
             if five is not None:
                 inl5, motion5 = five
+                previous, self._five = self._five, (self._pair, (R, t),
+                                                    (motion5[0], motion5[1]))
                 if not motions_agree(R, t, motion5[0], motion5[1],
                                      p.init_agreement_translation_deg,
-                                     p.init_agreement_rotation_deg):
+                                     p.init_agreement_rotation_deg) \
+                        and not self._five_point_holds(previous):
                     return None, "fundamental and 5-point essential motions disagree"
                 inl, (R, t, best, second) = inl5, motion5
         q1 = p1[inl]
