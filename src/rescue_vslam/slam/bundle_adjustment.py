@@ -13,7 +13,8 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from rescue_vslam.slam.geometry import inv_T, make_T, nearest_rotation, project, rigid, so3_exp
-from rescue_vslam.slam.schur_ba import CHI2_2D, schur_ba_problem
+
+CHI2_2D = 5.991  # chi2(2, 0.95): an observation beyond it is an outlier
 
 
 def _gtsam():
@@ -37,6 +38,7 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
     by GTSAM's default (COLAMD order, multifrontal Cholesky): the same optimum, in less time.
     Returns poses, points, initial error and final error (over every observation)."""
     if solver == "schur":
+        from rescue_vslam.slam.schur_ba import schur_ba_problem  # (it imports this module)
         return schur_ba_problem(T_cw, fixed, points, obs_kf, obs_pt, obs_uv, obs_sigma, K, huber,
                                 iterations, first_pass, min_decrease)
     if solver != "gtsam":
@@ -73,8 +75,7 @@ def local_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray, ob
         result = _levenberg_marquardt(gtsam, graph, values, first_pass, min_decrease, order)
         poses, pts = _poses_and_points(gtsam, result, len(T_cw), len(points))
         e2, z = reprojection_chi2(poses, pts, obs_kf, obs_pt, obs_uv, obs_sigma, K)
-        keep = (e2 <= CHI2_2D) & (z > 0)
-        keep |= np.bincount(obs_pt[keep], minlength=len(points))[obs_pt] < 2
+        keep = second_round_observations(e2, z, obs_pt, len(points))
         inliers = graph
         if not keep.all():
             inliers = gtsam.NonlinearFactorGraph()
@@ -125,6 +126,16 @@ def _poses_and_points(gtsam, result, n_poses: int, n_points: int
     return poses, pts
 
 
+def second_round_observations(e2: np.ndarray, z: np.ndarray, obs_pt: np.ndarray,
+                              n_points: int) -> np.ndarray:
+    """Which observations the second round of a local BA keeps (either solver): those within
+    chi2(2, 0.95) (``e2``, whitened squared errors) and in front of their camera (depth
+    ``z``), and every observation of a point that would be left with fewer than two."""
+    keep = (e2 <= CHI2_2D) & (z > 0)
+    keep |= np.bincount(obs_pt[keep], minlength=n_points)[obs_pt] < 2
+    return keep
+
+
 def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
                       obs_pt: np.ndarray, obs_uv: np.ndarray, obs_sigma: np.ndarray,
                       K: Tuple[float, float, float, float]) -> Tuple[np.ndarray, np.ndarray]:
@@ -138,7 +149,7 @@ def reprojection_chi2(T_cw: np.ndarray, points: np.ndarray, obs_kf: np.ndarray,
     return e2, z
 
 
-def _pose_jacobians(Pc: np.ndarray, iz: np.ndarray, w: np.ndarray, fx: float, fy: float
+def pose_jacobians(Pc: np.ndarray, iz: np.ndarray, w: np.ndarray, fx: float, fy: float
                     ) -> Tuple[np.ndarray, np.ndarray]:
     """Jacobians (N, 6) of the whitened residuals u, v with respect to a left perturbation of
     the pose (rotation, translation), at camera points Pc (N, 3) with inverse depths iz and
@@ -197,7 +208,7 @@ def optimise_pose(T0: np.ndarray, X: np.ndarray, uv: np.ndarray, sigma: np.ndarr
             rv = (fy * Pc[:, 1] * iz + cy - uvi[:, 1]) * wi
             e2 = ru * ru + rv * rv
             w = np.where(e2 <= huber2, 1.0, huber / np.sqrt(np.maximum(e2, 1e-12)))
-            Ju, Jv = _pose_jacobians(Pc, iz, wi, fx, fy)
+            Ju, Jv = pose_jacobians(Pc, iz, wi, fx, fy)
             H = (Ju * w[:, None]).T @ Ju + (Jv * w[:, None]).T @ Jv
             g = (Ju * (w * ru)[:, None]).sum(axis=0) + (Jv * (w * rv)[:, None]).sum(axis=0)
             H[np.diag_indices(6)] += 1e-9 + 1e-6 * np.diag(H)

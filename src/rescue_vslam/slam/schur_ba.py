@@ -18,9 +18,9 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
+from rescue_vslam.slam.bundle_adjustment import pose_jacobians, second_round_observations
 from rescue_vslam.slam.geometry import nearest_rotation, skew, so3_exp
 
-CHI2_2D = 5.991  # chi2(2, 0.95): an observation beyond it is an outlier
 LAMBDA_INITIAL = 1.0
 LAMBDA_FACTOR = 10.0
 LAMBDA_MAX = 1e5
@@ -168,21 +168,12 @@ def _residuals(R, t, X, prob: _Problem, K, with_jacobians: bool):
     norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
     if not with_jacobians:
         return r, norm, None, None
-    x, y = Pc[:, 0], Pc[:, 1]
-    # d(residual)/d(camera point), whitened: (N, 2, 3)
-    D = np.zeros((len(Pc), 2, 3))
-    D[:, 0, 0] = fx * iz * w
-    D[:, 0, 2] = -fx * x * iz * iz * w
-    D[:, 1, 1] = fy * iz * w
-    D[:, 1, 2] = -fy * y * iz * iz * w
-    D[behind] = 0.0
-    # camera point after a left perturbation (w, v): Pc + w x Pc + v, so d/dw = -[Pc]x
+    # by a left perturbation (rotation, translation) of the pose, as the motion-only
+    # refinement's; the translation columns are d(residual)/d(camera point), whitened
     Jp = np.empty((len(Pc), 2, 6))
-    Jp[:, :, 0] = D[:, :, 2] * Pc[:, None, 1] - D[:, :, 1] * Pc[:, None, 2]
-    Jp[:, :, 1] = D[:, :, 0] * Pc[:, None, 2] - D[:, :, 2] * Pc[:, None, 0]
-    Jp[:, :, 2] = D[:, :, 1] * Pc[:, None, 0] - D[:, :, 0] * Pc[:, None, 1]
-    Jp[:, :, 3:] = D
-    Jl = _batch_matmul(D, Rk)
+    Jp[:, 0], Jp[:, 1] = pose_jacobians(Pc, iz, w, fx, fy)
+    Jp[behind] = 0.0
+    Jl = _batch_matmul(Jp[:, :, 3:], Rk)
     return r, norm, Jp, Jl
 
 
@@ -228,17 +219,13 @@ def _levenberg_marquardt(R, t, X, prob: _Problem, free, K, huber: float, iterati
         Cp = np.zeros((n_points, 3, 3))
         _sum_blocks(Cp, prob.pt, _jtwj(Jl, Jl, wt))
         bl = np.zeros((n_points, 3))
-        gl = _jtr(Jl, wr)
-        for c in range(3):
-            bl[:, c] = np.bincount(prob.pt, gl[:, c], minlength=n_points)
+        _sum_blocks(bl, prob.pt, _jtr(Jl, wr))
         # the free poses' 6x6 blocks, gradients, and the coupling
         fo = prob.free_obs
         Jpf, wtf = Jp[fo], wt[fo]
         A = prob.pose_blocks(Jpf, wtf)
         bp = np.zeros((n_free, 6))
-        gp = _jtr(Jpf, wr[fo])
-        for c in range(6):
-            bp[:, c] = np.bincount(prob.fi, gp[:, c], minlength=n_free)
+        _sum_blocks(bp, prob.fi, _jtr(Jpf, wr[fo]))
         Hpl = _jtwj(Jpf, Jl[fo], wtf)
         A_dense = scipy.linalg.block_diag(*A) if n_free else np.zeros((0, 0))
         B = prob.coupling(Hpl) if n_free else None
@@ -322,8 +309,7 @@ def schur_ba_problem(T_cw: np.ndarray, fixed: np.ndarray, points: np.ndarray,
         r, _, _, _ = _residuals(R, t, X, everything, K, False)
         e2 = r[:, 0] ** 2 + r[:, 1] ** 2  # whitened: the chi2 of each observation
         z = (R[obs_kf, 2, :] * X[obs_pt]).sum(axis=1) + t[obs_kf, 2]
-        keep = (e2 <= CHI2_2D) & (z > 0)
-        keep |= np.bincount(obs_pt[keep], minlength=len(X))[obs_pt] < 2
+        keep = second_round_observations(e2, z, obs_pt, len(X))
         inliers = everything if keep.all() else problem(keep)
         R, t, X = _levenberg_marquardt(R, t, X, inliers, free, K, huber,
                                        iterations - first_pass, min_decrease)
