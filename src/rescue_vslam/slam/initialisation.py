@@ -148,15 +148,14 @@ class Initialiser:
         # once it exists
         self.history = []  # type: List[Frame]
         self.last_model = ""
-        # the latest pair's motions: ((reference, frame index), fundamental (R, t), 5-point
-        # (R, t)), and the pair being reconstructed
-        self._five = None  # type: Optional[tuple]
-        self._pair = (-1, -1)
+        # the motions of the latest pair reconstructed: ((reference index, frame index),
+        # fundamental matrix's (R, t), 5-point (R, t))
+        self._motions = None  # type: Optional[tuple]
 
     def reset(self) -> None:
         self.reference = None
         self.history = []
-        self._five = None
+        self._motions = None
 
     def try_initialise(self, frame: Frame) -> Optional[InitResult]:
         p = self.p
@@ -174,8 +173,7 @@ class Initialiser:
             return None
         p1 = ref.uv[pairs[:, 0]]
         p2 = frame.uv[pairs[:, 1]]
-        self._pair = (ref.index, frame.index)
-        res, failure = self._reconstruct(p1, p2)
+        res, failure = self._reconstruct(p1, p2, (ref.index, frame.index))
         if failure == FEW_MODEL_INLIERS:
             # the matches to the reference no longer support a two-view model: it has gone
             # out of view (or never fit), so waiting for more parallax against it is futile
@@ -193,23 +191,25 @@ class Initialiser:
         self.last_model = model
         return InitResult(T, X * scale, pairs[good, 0], pairs[good, 1], model, par)
 
-    def _five_point_holds(self, previous: Optional[tuple]) -> bool:
-        """``init_consecutive_five_point``: against the same reference as the frame before,
-        the 5-point motion is the one that held from that frame to this (they agree), and the
-        fundamental matrix's did not (see the key's note)."""
-        if not self.p.init_consecutive_five_point or previous is None:
+    def _five_point_holds(self, previous: Optional[tuple], current: tuple) -> bool:
+        """``init_consecutive_five_point``: ``previous`` is the frame before ``current``
+        against the same reference, its 5-point motion agrees with this one and its
+        fundamental-matrix motion does not (see the key's note)."""
+        if not self.p.init_consecutive_five_point or previous is None or current[0] is None:
             return False
+        (ref_index, frame_index), (R_f, t_f), (R_5, t_5) = current
         pair, fundamental, five = previous
-        if pair != (self._pair[0], self._pair[1] - 1):
+        if pair != (ref_index, frame_index - 1):
             return False
-        _, (R_f, t_f), (R_5, t_5) = self._five
         bounds = (self.p.init_agreement_translation_deg, self.p.init_agreement_rotation_deg)
         return motions_agree(five[0], five[1], R_5, t_5, *bounds) \
             and not motions_agree(fundamental[0], fundamental[1], R_f, t_f, *bounds)
 
-    def _reconstruct(self, p1: np.ndarray, p2: np.ndarray):
+    def _reconstruct(self, p1: np.ndarray, p2: np.ndarray,
+                     pair: Optional[Tuple[int, int]] = None):
         """(R, t, points, good, parallax, model), "" when a motion is accepted; else None and
-        why not."""
+        why not. ``pair``: (reference index, frame index) of the matches, for
+        ``init_consecutive_five_point``."""
         p = self.p
         K = self.camera.K
         if pure_rotation(p1, p2, K, p.init_min_points) is not None:
@@ -247,12 +247,12 @@ class Initialiser:
             five = five_point_motion(K, p1, p2, p.init_min_points)
             if five is not None:
                 inl5, motion5 = five
-                previous, self._five = self._five, (self._pair, (R, t),
-                                                    (motion5[0], motion5[1]))
+                current = (pair, (R, t), (motion5[0], motion5[1]))
+                previous, self._motions = self._motions, current
                 if not motions_agree(R, t, motion5[0], motion5[1],
                                      p.init_agreement_translation_deg,
                                      p.init_agreement_rotation_deg) \
-                        and not self._five_point_holds(previous):
+                        and not self._five_point_holds(previous, current):
                     return None, "fundamental and 5-point essential motions disagree"
                 inl, (R, t, best, second) = inl5, motion5
         q1 = p1[inl]
