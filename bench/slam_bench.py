@@ -187,9 +187,10 @@ def ba_solvers(seeds: int = 5) -> Dict[str, Any]:
     import time
     from rescue_vslam.slam.bundle_adjustment import local_ba_problem
     times: Dict[str, list] = {"schur": [], "gtsam": []}
-    d_pose, d_cost = [], []
+    d_pose, d_cost, n_obs = [], [], 0
     for seed in range(seeds):
         args = _ba_window(seed)
+        n_obs = n_obs or len(args[3])
         res = {}
         for solver in ("gtsam", "schur"):
             best = float("inf")
@@ -201,7 +202,7 @@ def ba_solvers(seeds: int = 5) -> Dict[str, Any]:
         d_pose.append(float(np.abs(res["gtsam"][0] - res["schur"][0]).max()))
         d_cost.append(abs(res["gtsam"][3] - res["schur"][3]) / res["gtsam"][3])
     med = {k: float(np.median(v)) for k, v in times.items()}
-    return {"problems": seeds, "observations": int(len(_ba_window(0)[3])),
+    return {"problems": seeds, "observations": int(n_obs),
             "ms_per_ba": {k: round(1e3 * v, 1) for k, v in med.items()},
             "speedup_schur_over_gtsam": round(med["gtsam"] / med["schur"], 2),
             "max_pose_difference": float("%.2g" % max(d_pose)),

@@ -95,12 +95,11 @@ def beside_slam_threads() -> int:
     return max(1, (os.cpu_count() or 2) - 1)
 
 
-def limit_inference_threads(model, threads: int) -> int:
+def limit_inference_threads(model, threads: int) -> None:
     """Run ``model`` (an ultralytics.YOLO that has predicted once) on ``threads`` CPU threads:
     PyTorch's thread count (the whole process: Ultralytics' pre- and post-processing, and
     .pt models), and for an OpenVINO export its compiled model again, for the CPU device
-    with INFERENCE_NUM_THREADS (Ultralytics compiles it for AUTO with no thread limit).
-    Returns ``threads``."""
+    with INFERENCE_NUM_THREADS (Ultralytics compiles it for AUTO with no thread limit)."""
     import torch
     torch.set_num_threads(threads)
     backend = getattr(getattr(model, "predictor", None), "model", None)
@@ -109,7 +108,6 @@ def limit_inference_threads(model, threads: int) -> int:
         backend.ov_compiled_model = ov.Core().compile_model(
             backend.ov_model, "CPU",
             {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_NUM_THREADS": threads})
-    return threads
 
 
 class Detector:
@@ -135,9 +133,9 @@ class Detector:
         except Exception as exc:  # Ultralytics raises many types for a bad file
             raise InputError("model unreadable: %s (%s)" % (self.model_path,
                                                             str(exc).splitlines()[0] if str(exc) else type(exc).__name__))
-        self.threads = None
-        if threads:
-            self.threads = limit_inference_threads(self.model, int(threads))
+        self.threads = int(threads) if threads else None
+        if self.threads:
+            limit_inference_threads(self.model, self.threads)
 
     def predict_kwargs(self) -> dict:
         kwargs = dict(conf=self.min_conf, classes=self.classes, batch=1, verbose=False)
