@@ -32,45 +32,90 @@ from rescue_vslam.slam.tracking import search_by_projection
 CHI2_LOOP = 9.21
 
 
+def umeyama_batch(src: np.ndarray, dst: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`~rescue_vslam.slam.geometry.umeyama` with scale on a stack of point sets: src,
+    dst (K, N, 3) -> s (K,), R (K, 3, 3), t (K, 3), one stacked SVD for all K. A set whose
+    source has no spread gets s = 1, as there."""
+    mu_s, mu_d = src.mean(axis=1), dst.mean(axis=1)
+    xs, xd = src - mu_s[:, None], dst - mu_d[:, None]
+    n = src.shape[1]
+    cov = np.einsum("kni,knj->kij", xd, xs) / n
+    U, D, Vt = np.linalg.svd(cov)
+    d = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
+    R = U @ (Vt * np.stack([np.ones_like(d), np.ones_like(d), d], axis=1)[:, :, None])
+    var_s = np.sum(xs ** 2, axis=(1, 2)) / n
+    trace = D[:, 0] + D[:, 1] + d * D[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(var_s > 0, trace / np.where(var_s > 0, var_s, 1.0), 1.0)
+    t = mu_d - s[:, None] * np.einsum("kij,kj->ki", R, mu_s)
+    return s, R, t
+
+
+def _reprojected_inliers(P: np.ndarray, A: np.ndarray, b: np.ndarray, T_cw: np.ndarray,
+                         uv: np.ndarray, sig2: np.ndarray, K4) -> np.ndarray:
+    """(K, N) mask: the points P (N, 3) moved by each similarity x -> A_k x + b_k, seen from
+    T_cw in front of the camera within chi2(2, 0.99) of ``uv`` (errors over ``sig2``)."""
+    fx, fy, cx, cy = K4
+    M = T_cw[:3, :3] @ A                       # (K, 3, 3)
+    c = b @ T_cw[:3, :3].T + T_cw[:3, 3]       # (K, 3)
+    X = np.einsum("nj,kij->kni", P, M) + c[:, None, :]
+    z = X[:, :, 2]
+    zs = np.maximum(z, 1e-9)
+    e = ((fx * X[:, :, 0] / zs + cx - uv[:, 0]) ** 2 +
+         (fy * X[:, :, 1] / zs + cy - uv[:, 1]) ** 2) / sig2
+    return (e < CHI2_LOOP) & (z > 0)
+
+
 def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np.ndarray,
                 cand: KeyFrame, idx_loop: np.ndarray, K4, rng: np.random.Generator,
                 iterations: int = 300) -> Tuple[Optional[np.ndarray], np.ndarray]:
-    """Similarity S (4x4) with P_loop ~ S(P_cur), inliers by reprojection in both keyframes."""
+    """Similarity S (4x4) with P_loop ~ S(P_cur), inliers by reprojection in both keyframes:
+    ``iterations`` 3-point samples (drawn one by one from ``rng``), each one's Umeyama fit
+    and inliers computed for all samples at once, the first with the most inliers refitted
+    on them."""
     n = len(P_cur)
     best_inl = np.zeros(n, dtype=bool)
     if n < 3:
         return None, best_inl
+    P_cur = np.asarray(P_cur, dtype=np.float64)
+    P_loop = np.asarray(P_loop, dtype=np.float64)
     s_cur = kf.sigma[idx_cur] ** 2
     s_loop = cand.sigma[idx_loop] ** 2
-
-    def inliers(S):
-        s, R, t = sim3_parts(S)
-        Xl = (s * (P_cur @ R.T)) + t
-        uv1, z1 = project(Xl, K4, cand.T_cw)
-        Si = inv_sim3(S)
-        si, Ri, ti = sim3_parts(Si)
-        Xc = (si * (P_loop @ Ri.T)) + ti
-        uv2, z2 = project(Xc, K4, kf.T_cw)
-        e1 = np.sum((uv1 - cand.uv[idx_loop]) ** 2, axis=1) / s_loop
-        e2 = np.sum((uv2 - kf.uv[idx_cur]) ** 2, axis=1) / s_cur
-        return (e1 < CHI2_LOOP) & (e2 < CHI2_LOOP) & (z1 > 0) & (z2 > 0)
-
-    for _ in range(iterations):
-        sample = rng.choice(n, 3, replace=False)
+    samples = np.array([rng.choice(n, 3, replace=False) for _ in range(iterations)])
+    best_count = 0
+    chunk = max(1, 200000 // n)  # hypotheses per block: (chunk, n, 3) arrays stay small
+    for k0 in range(0, len(samples), chunk):
+        idx = samples[k0:k0 + chunk]
         try:
-            s, R, t = umeyama(P_cur[sample], P_loop[sample], with_scale=True)
-        except (ValueError, np.linalg.LinAlgError):
+            s, R, t = umeyama_batch(P_cur[idx], P_loop[idx])
+        except np.linalg.LinAlgError:
             continue
-        if not np.isfinite(s) or s <= 0:
+        ok = np.isfinite(s) & (s > 0)
+        if not ok.any():
             continue
-        inl = inliers(sim3_matrix(s, R, t))
-        if inl.sum() > best_inl.sum():
-            best_inl = inl
-    if best_inl.sum() < 3:
+        s, R, t = s[ok], R[ok], t[ok]
+        Rt = np.transpose(R, (0, 2, 1))
+        fwd = _reprojected_inliers(P_cur, s[:, None, None] * R, t, cand.T_cw,
+                                   cand.uv[idx_loop], s_loop, K4)
+        back = _reprojected_inliers(P_loop, Rt / s[:, None, None],
+                                    -np.einsum("kij,kj->ki", Rt, t) / s[:, None], kf.T_cw,
+                                    kf.uv[idx_cur], s_cur, K4)
+        inl = fwd & back
+        counts = inl.sum(axis=1)
+        j = int(np.argmax(counts))
+        if counts[j] > best_count:
+            best_count = int(counts[j])
+            best_inl = inl[j]
+    if best_count < 3:
         return None, best_inl
     s, R, t = umeyama(P_cur[best_inl], P_loop[best_inl], with_scale=True)
     S = sim3_matrix(s, R, t)
-    return S, inliers(S)
+    fit = _reprojected_inliers(P_cur, S[None, :3, :3], S[None, :3, 3], cand.T_cw,
+                               cand.uv[idx_loop], s_loop, K4)[0]
+    Si = inv_sim3(S)
+    back = _reprojected_inliers(P_loop, Si[None, :3, :3], Si[None, :3, 3], kf.T_cw,
+                                kf.uv[idx_cur], s_cur, K4)[0]
+    return S, fit & back
 
 
 class Sim3Fit(NamedTuple):
