@@ -3,6 +3,7 @@ observations), stored as growable arrays so tracking can project them vectorised
 itself from the two views of the initialisation (:meth:`Map.bootstrap`)."""
 
 import threading
+from collections import Counter
 from typing import Callable, Dict, List, NamedTuple, Optional
 
 import numpy as np
@@ -283,11 +284,10 @@ class Map:
 
     def covisibility(self, kf: KeyFrame, min_shared: int = 1) -> Dict[int, int]:
         """Other good keyframes and how many map points they share with ``kf``."""
-        counts = {}  # type: Dict[int, int]
-        for pid in kf.valid_points():
-            for other in self.obs[pid]:
-                if other != kf.id:
-                    counts[other] = counts.get(other, 0) + 1
+        obs = self.obs
+        # (Counter counts in C, keys in first-seen order as a dict filled point by point)
+        counts = Counter([other for pid in kf.valid_points().tolist() for other in obs[pid]])
+        counts.pop(kf.id, None)
         return {k: c for k, c in counts.items()
                 if c >= min_shared and k in self.keyframes and not self.keyframes[k].bad}
 
