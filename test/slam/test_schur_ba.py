@@ -5,7 +5,7 @@ once; the fixed poses bit for bit; the dense and the sparse coupling alike."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from rescue_vslam.params.schema import SlamParams
 from rescue_vslam.errors import InputError
@@ -21,17 +21,20 @@ def _both(args):
 
 
 def _assert_same(gtsam, schur, tol=1e-6):
-    """Poses to ``tol``, the final cost to 1e-7 of it, points to 1000 ``tol``: a point seen
+    """Poses to ``tol``, the final cost to 1e-6 of it, points to 1000 ``tol``: a point seen
     from nearly one direction sits in a flat valley of the cost (on 24 windows, poses agree
     to 7e-8 and points to 8e-5 at worst, GTSAM's fixed poses moving by 1e-9 under their
-    tight prior), and the same steps elsewhere agree to 1e-12."""
+    tight prior), and the same steps elsewhere agree to 1e-12. The final costs: 1.1e-7 of
+    the cost apart at worst over 303 windows (seed 874110, two rounds, poses 6e-9 apart),
+    against a stop rule of 1e-3 of it."""
     assert np.abs(gtsam[0] - schur[0]).max() < tol
     assert np.abs(gtsam[1] - schur[1]).max() < 1000 * tol
     assert abs(gtsam[2] - schur[2]) < 1e-9 * max(gtsam[2], 1.0)
-    assert abs(gtsam[3] - schur[3]) < 1e-7 * max(gtsam[3], 1.0)
+    assert abs(gtsam[3] - schur[3]) < 1e-6 * max(gtsam[3], 1.0)
 
 
 @settings(max_examples=12, deadline=None)
+@example(seed=874110, rounds=(10, 5))
 @given(seed=st.integers(0, 10 ** 6), rounds=st.sampled_from([(20, 0), (10, 5), (4, 2)]))
 def test_schur_reaches_gtsams_optimum_with_outliers_and_mixed_scales(seed, rounds):
     T_cw, fixed, T0, X0, obs_kf, obs_pt, uv = _with_gross_outliers(seed)
