@@ -135,3 +135,19 @@ def test_a_sample_with_no_spread_gets_scale_one():
     src[1] = np.eye(3)
     s, R, t = umeyama_batch(src, np.ones((2, 3, 3)))
     assert s[0] == 1.0 and np.all(np.isfinite(R)) and np.all(np.isfinite(t))
+
+
+def test_an_svd_that_does_not_converge_falls_back_to_one_sample_at_a_time(monkeypatch):
+    from rescue_vslam.slam import loop_closure
+    P_cur, P_loop, kf, cand = _scene(5, 200, 0.4, 0.5, 0)
+    idx = np.arange(200)
+    S, inl = sim3_ransac(P_cur, P_loop, kf, idx, cand, idx, K4, np.random.default_rng(1))
+
+    def fails(src, dst):
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+    monkeypatch.setattr(loop_closure, "umeyama_batch", fails)
+    S2, inl2 = sim3_ransac(P_cur, P_loop, kf, idx, cand, idx, K4, np.random.default_rng(1))
+    assert S is not None and S2 is not None
+    np.testing.assert_allclose(S2, S, rtol=1e-9, atol=1e-9)
+    assert np.count_nonzero(inl != inl2) <= 1

@@ -51,6 +51,20 @@ def umeyama_batch(src: np.ndarray, dst: np.ndarray) -> Tuple[np.ndarray, np.ndar
     return s, R, t
 
 
+def _umeyama_each(P_cur: np.ndarray, P_loop: np.ndarray, samples: np.ndarray
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`umeyama_batch`'s result one sample at a time; s = nan where the fit fails."""
+    s = np.full(len(samples), np.nan)
+    R = np.tile(np.eye(3), (len(samples), 1, 1))
+    t = np.zeros((len(samples), 3))
+    for k, sample in enumerate(samples):
+        try:
+            s[k], R[k], t[k] = umeyama(P_cur[sample], P_loop[sample], with_scale=True)
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+    return s, R, t
+
+
 def _reprojected_inliers(P: np.ndarray, A: np.ndarray, b: np.ndarray, T_cw: np.ndarray,
                          uv: np.ndarray, sig2: np.ndarray, K4) -> np.ndarray:
     """(K, N) mask: the points P (N, 3) moved by each similarity x -> A_k x + b_k, seen from
@@ -88,8 +102,8 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
         idx = samples[k0:k0 + chunk]
         try:
             s, R, t = umeyama_batch(P_cur[idx], P_loop[idx])
-        except np.linalg.LinAlgError:
-            continue
+        except np.linalg.LinAlgError:  # an SVD that did not converge: sample by sample
+            s, R, t = _umeyama_each(P_cur, P_loop, idx)
         ok = np.isfinite(s) & (s > 0)
         if not ok.any():
             continue
