@@ -203,11 +203,8 @@ class LocalMapper:
         win_ids = set(k.id for k in window)
         pts = np.unique(np.concatenate([k.valid_points() for k in window]))
         pts = pts[mp.alive[pts]]
-        counts = {}  # type: dict
-        for pid in pts.tolist():
-            for other in mp.obs[pid]:
-                if other not in win_ids and not mp.keyframes[other].bad:
-                    counts[other] = counts.get(other, 0) + 1
+        counts = {k: c for k, c in mp.observers(pts).items()
+                  if k not in win_ids and not mp.keyframes[k].bad}
         fixed_ids = sorted(counts, key=lambda k: (-counts[k], k))[:n_fixed]
         kfs = window + [mp.keyframes[k] for k in fixed_ids]
         fixed = np.array([False] * len(window) + [True] * len(fixed_ids))

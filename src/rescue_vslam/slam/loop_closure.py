@@ -80,6 +80,30 @@ def _reprojected_inliers(P: np.ndarray, A: np.ndarray, b: np.ndarray, T_cw: np.n
     return (e < CHI2_LOOP) & (z > 0)
 
 
+def sim3_inliers(s: np.ndarray, R: np.ndarray, t: np.ndarray, P_cur: np.ndarray,
+                 P_loop: np.ndarray, uv_cur: np.ndarray, uv_loop: np.ndarray,
+                 sig2_cur: np.ndarray, sig2_loop: np.ndarray, T_cur: np.ndarray,
+                 T_loop: np.ndarray, K4) -> np.ndarray:
+    """(K, N) mask of the matches each similarity x -> s_k R_k x + t_k (s (K,), R (K, 3, 3),
+    t (K, 3)) explains both ways: the current side's points P_cur moved into the loop keyframe
+    (pose T_loop, keypoints uv_loop) and the loop side's P_loop moved back into the current
+    one (T_cur, uv_cur), in front of the camera within chi2(2, 0.99), errors over each
+    keypoint's squared pyramid scale ``sig2_*``."""
+    Rt = np.transpose(R, (0, 2, 1))
+    fwd = _reprojected_inliers(P_cur, s[:, None, None] * R, t, T_loop, uv_loop, sig2_loop, K4)
+    back = _reprojected_inliers(P_loop, Rt / s[:, None, None],
+                                -np.einsum("kij,kj->ki", Rt, t) / s[:, None], T_cur, uv_cur,
+                                sig2_cur, K4)
+    return fwd & back
+
+
+def _stacked_parts(*S: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(s, R, t) of the 4x4 similarities S, stacked as :func:`sim3_inliers` takes them."""
+    parts = [sim3_parts(M) for M in S]
+    return (np.array([p[0] for p in parts]), np.array([p[1] for p in parts]),
+            np.array([p[2] for p in parts]))
+
+
 def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np.ndarray,
                 cand: KeyFrame, idx_loop: np.ndarray, K4, rng: np.random.Generator,
                 iterations: int = 300) -> Tuple[Optional[np.ndarray], np.ndarray]:
@@ -93,8 +117,8 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
         return None, best_inl
     P_cur = np.asarray(P_cur, dtype=np.float64)
     P_loop = np.asarray(P_loop, dtype=np.float64)
-    s_cur = kf.sigma[idx_cur] ** 2
-    s_loop = cand.sigma[idx_loop] ** 2
+    views = (P_cur, P_loop, kf.uv[idx_cur], cand.uv[idx_loop], kf.sigma[idx_cur] ** 2,
+             cand.sigma[idx_loop] ** 2, kf.T_cw, cand.T_cw, K4)
     samples = np.array([rng.choice(n, 3, replace=False) for _ in range(iterations)])
     best_count = 0
     chunk = max(1, 200000 // n)  # hypotheses per block: (chunk, n, 3) arrays stay small
@@ -107,14 +131,7 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
         ok = np.isfinite(s) & (s > 0)
         if not ok.any():
             continue
-        s, R, t = s[ok], R[ok], t[ok]
-        Rt = np.transpose(R, (0, 2, 1))
-        fwd = _reprojected_inliers(P_cur, s[:, None, None] * R, t, cand.T_cw,
-                                   cand.uv[idx_loop], s_loop, K4)
-        back = _reprojected_inliers(P_loop, Rt / s[:, None, None],
-                                    -np.einsum("kij,kj->ki", Rt, t) / s[:, None], kf.T_cw,
-                                    kf.uv[idx_cur], s_cur, K4)
-        inl = fwd & back
+        inl = sim3_inliers(s[ok], R[ok], t[ok], *views)
         counts = inl.sum(axis=1)
         j = int(np.argmax(counts))
         if counts[j] > best_count:
@@ -124,12 +141,7 @@ def sim3_ransac(P_cur: np.ndarray, P_loop: np.ndarray, kf: KeyFrame, idx_cur: np
         return None, best_inl
     s, R, t = umeyama(P_cur[best_inl], P_loop[best_inl], with_scale=True)
     S = sim3_matrix(s, R, t)
-    fit = _reprojected_inliers(P_cur, S[None, :3, :3], S[None, :3, 3], cand.T_cw,
-                               cand.uv[idx_loop], s_loop, K4)[0]
-    Si = inv_sim3(S)
-    back = _reprojected_inliers(P_loop, Si[None, :3, :3], Si[None, :3, 3], kf.T_cw,
-                                kf.uv[idx_cur], s_cur, K4)[0]
-    return S, fit & back
+    return S, sim3_inliers(*_stacked_parts(S), *views)[0]
 
 
 class Sim3Fit(NamedTuple):
@@ -147,17 +159,11 @@ def assess_sim3(S: np.ndarray, P_cur: np.ndarray, P_loop: np.ndarray, uv_cur: np
     points as the map has them now. A Sim(3) fitted 3D-3D to points whose depths are poor (a
     wall triangulated from afar) can be far from the identity while the identity explains the
     same matches: then the matches cannot tell a correction from none."""
-
-    def inliers(M: np.ndarray) -> np.ndarray:
-        s, R, t = sim3_parts(M)
-        uv1, z1 = project(s * (P_cur @ R.T) + t, K4, T_loop)
-        si, Ri, ti = sim3_parts(inv_sim3(M))
-        uv2, z2 = project(si * (P_loop @ Ri.T) + ti, K4, T_cur)
-        e1 = np.sum((uv1 - uv_loop) ** 2, axis=1) / np.asarray(sig_loop, float) ** 2
-        e2 = np.sum((uv2 - uv_cur) ** 2, axis=1) / np.asarray(sig_cur, float) ** 2
-        return (z1 > 0) & (z2 > 0) & (e1 < CHI2_LOOP) & (e2 < CHI2_LOOP)
-
-    return Sim3Fit(inliers(S), inliers(np.eye(4)))
+    both = sim3_inliers(*_stacked_parts(S, np.eye(4)), np.asarray(P_cur, float),
+                        np.asarray(P_loop, float), uv_cur, uv_loop,
+                        np.asarray(sig_cur, float) ** 2, np.asarray(sig_loop, float) ** 2,
+                        T_cur, T_loop, K4)
+    return Sim3Fit(both[0], both[1])
 
 
 def sim3_change(S: np.ndarray, T_cw: np.ndarray, depth: float) -> Tuple[float, float, float]:

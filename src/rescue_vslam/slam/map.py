@@ -282,11 +282,15 @@ class Map:
     def good_keyframes(self) -> List[KeyFrame]:
         return [kf for kf in self.keyframes.values() if not kf.bad]
 
+    def observers(self, pids: np.ndarray) -> Counter:
+        """Keyframe id -> how many of the points ``pids`` it observes (in C; keys in
+        first-seen order, as a dict filled point by point)."""
+        obs = self.obs
+        return Counter([kf_id for pid in pids.tolist() for kf_id in obs[pid]])
+
     def covisibility(self, kf: KeyFrame, min_shared: int = 1) -> Dict[int, int]:
         """Other good keyframes and how many map points they share with ``kf``."""
-        obs = self.obs
-        # (Counter counts in C, keys in first-seen order as a dict filled point by point)
-        counts = Counter([other for pid in kf.valid_points().tolist() for other in obs[pid]])
+        counts = self.observers(kf.valid_points())
         counts.pop(kf.id, None)
         return {k: c for k, c in counts.items()
                 if c >= min_shared and k in self.keyframes and not self.keyframes[k].bad}
