@@ -166,21 +166,49 @@ def vtest_frames(count):
     return video, frames
 
 
-def bench_detector(frames):
-    """Our wrapper's detect() next to a plain YOLO.predict on the same frames, interleaved."""
+def image_frames(folder, count):
+    import cv2
+    names = sorted(n for n in os.listdir(folder) if n.endswith(".png")) if os.path.isdir(folder) else []
+    step = max(1, len(names) // max(1, count))
+    return [cv2.imread(os.path.join(folder, n)) for n in names[::step][:count]]
+
+
+def bench_detector(frames, sources=()):
+    """Our wrapper's detect() next to a plain YOLO.predict on the same frames, interleaved: on
+    vtest.avi (``frames``), then per frame size of ``sources`` ((name, frames) pairs). The
+    mission's wrapper gives a static square OpenVINO export an input of the frame's aspect
+    (detection/rect_input.py); plain predict, and the wrapper as image and video mode run it
+    (its overhead), letterbox to the square."""
     from ultralytics import YOLO
     from rescue_vslam.detection.detector import Detector
-    ours = Detector(min_conf=0.25, classes=[0])
+    ours = Detector(min_conf=0.25, classes=[0], fit_input=True)      # the mission's input
+    square = Detector(ours.model_path, 0.25, [0])                      # image / video mode's
     plain = YOLO(ours.model_path, task="detect")
     plain.predict(frames[0], conf=0.25, classes=[0], batch=1, verbose=False)
-    t_ours, t_plain = [], []
-    for frame in frames:
-        t_plain.append(timed(lambda f: plain.predict(f, conf=0.25, classes=[0], batch=1, verbose=False), frame)[0])
-        t_ours.append(timed(ours.detect, frame)[0])
-    return {"frames": len(frames), "ours_ms_median": median_ms(t_ours),
-            "plain_predict_ms_median": median_ms(t_plain),
-            "overhead_pct": 100.0 * (statistics.median(t_ours) / statistics.median(t_plain) - 1.0),
-            "model": os.path.basename(ours.model_path)}
+
+    def compare(clip):
+        t_ours, t_square, t_plain, n_ours, n_plain = [], [], [], 0, 0
+        for frame in clip:
+            t_square.append(timed(square.detect, frame)[0])
+            seconds, result = timed(lambda f: plain.predict(f, conf=0.25, classes=[0], batch=1,
+                                                            verbose=False), frame)
+            t_plain.append(seconds)
+            n_plain += len(result[0].boxes)
+            seconds, found = timed(ours.detect, frame)
+            t_ours.append(seconds)
+            n_ours += len(found)
+        return {"frames": len(clip), "frame_size": "%dx%d" % (clip[0].shape[1], clip[0].shape[0]),
+                "network_input": "%dx%d" % tuple(reversed(ours._input)) if ours._input else "square",
+                "ours_ms_median": median_ms(t_ours), "plain_predict_ms_median": median_ms(t_plain),
+                "square_ms_median": median_ms(t_square),
+                "ours_over_plain": statistics.median(t_ours) / statistics.median(t_plain),
+                "people_ours": n_ours, "people_plain": n_plain}
+
+    row = compare(frames)
+    row.update({"overhead_pct": 100.0 * (row["square_ms_median"] / row["plain_predict_ms_median"] - 1.0),
+                "model": os.path.basename(ours.model_path)})
+    row["by_source"] = [dict(compare(clip), source=name) for name, clip in sources if clip]
+    return row
 
 
 def bench_video(frame_count, out_dir):
@@ -246,8 +274,15 @@ def print_table(results):
                  "%.4f" % r.get("plain_cost_field_s", float("nan")))
     if "detector" in results:
         r = results["detector"]
-        print("\ndetector (%s, %d vtest frames), median ms: wrapper %.1f | plain predict %.1f | overhead %+.1f%%"
-              % (r["model"], r["frames"], r["ours_ms_median"], r["plain_predict_ms_median"], r["overhead_pct"]))
+        print("\ndetector (%s), median ms a frame: source | frame -> mission's input | mission's "
+              "wrapper | plain predict (square letterbox) | ratio | people wrapper / plain | "
+              "image mode's wrapper (square)" % r["model"])
+        for row in [dict(r, source="vtest.avi")] + r.get("by_source", []):
+            line("  %-15s" % row["source"], "%s -> %s" % (row["frame_size"], row["network_input"]),
+                 "%.1f" % row["ours_ms_median"], "%.1f" % row["plain_predict_ms_median"],
+                 "%.2fx" % row["ours_over_plain"], "%d / %d" % (row["people_ours"], row["people_plain"]),
+                 "%.1f" % row["square_ms_median"])
+        print("  wrapper's overhead over plain predict, both square (vtest): %+.1f%%" % r["overhead_pct"])
     if "video" in results:
         r = results["video"]
         print("\nvideo mode, %d frames of vtest.avi: %.1f fps end to end, %.1f fps without the 5 reference "
@@ -302,7 +337,11 @@ def main(argv=None):
                                          100 if quick else 300)
     if "detector" in sections:
         print("detector benchmark ...", file=sys.stderr)
-        results["detector"] = bench_detector(vtest_frames(10 if quick else 60)[1])
+        count = 10 if quick else 60
+        results["detector"] = bench_detector(vtest_frames(count)[1], [
+            ("rescue scenario", image_frames(os.path.join(ROOT, ".cache", "scenario", "images"), count)),
+            ("KITTI clip", image_frames(os.path.join(os.path.dirname(ROOT), "shared", "data",
+                                                     "kitti06_0000_0050", "image_l"), count))])
     if "video" in sections:
         print("video-mode benchmark ...", file=sys.stderr)
         results["video"] = bench_video(20 if quick else 200, os.path.join(args.out, "video"))

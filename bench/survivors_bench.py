@@ -82,12 +82,11 @@ def detector_fps(detector, frames: int = 30) -> float:
 
 
 def run(results: Dict[str, Any], quick: bool = False) -> None:
-    from rescue_vslam.detection.detector import Detector, beside_slam_threads
+    from rescue_vslam.detection.detector import mission_detector
     from rescue_vslam.params.loader import load_config
     cfg = load_config(None)
     # as the mission makes its own: SLAM keeps a core (the detector alone is timed so too)
-    detector = Detector(cfg.model_path, cfg.min_conf, cfg.classes,
-                        threads=beside_slam_threads())
+    detector = mission_detector(cfg.model_path, cfg.min_conf, cfg.classes)
     out = {"kitti": kitti_scale(), "detector_alone_fps": detector_fps(detector), "seeds": []}
     with tempfile.TemporaryDirectory(prefix="rescue-survivors-bench-") as work:
         for seed in SEEDS[:1] if quick else SEEDS:

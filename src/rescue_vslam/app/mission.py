@@ -25,7 +25,7 @@ import numpy as np
 from rescue_vslam.app import signals
 from rescue_vslam.app.modes import AnnotationWriter, warn
 from rescue_vslam.app.slam_mode import accuracy, accuracy_text, prefetched
-from rescue_vslam.detection.detector import Detector, beside_slam_threads
+from rescue_vslam.detection.detector import Detector, mission_detector
 from rescue_vslam.io.media import open_frames, read_mask
 from rescue_vslam.io.outputs import AnnotatedVideo, RecommendationCsv, as_output_dir
 from rescue_vslam.io.slam_files import atomic_write, ply_text, tum_text
@@ -104,11 +104,10 @@ def run_mission(source: str, calib: str, out_dir="out/mission",
     mask = read_mask(mask_path, width, height) if mask_path else None
     occupancy = build_occupancy(mask, cfg.nav_rows, cfg.nav_cols)
     gt_poses = read_kitti_poses(gt) if gt else None
-    # the detector leaves a core to SLAM's tracking: OpenVINO's latency mode would keep every
-    # core busy for its 37 ms a frame
-    detector = detector or Detector(cfg.model_path, cfg.min_conf, cfg.classes,
-                                     model_sha256=cfg.model_sha256,
-                                     threads=beside_slam_threads())
+    # the detector leaves a core to SLAM's tracking (OpenVINO's latency mode would keep every
+    # core busy) and works on the frame's own shape
+    detector = detector or mission_detector(cfg.model_path, cfg.min_conf, cfg.classes,
+                                            model_sha256=cfg.model_sha256)
     system = SlamSystem(camera, params, vocabulary_for(params), seed)
     tracker = SurvivorTracker(fps=fps)
     view = MetricView(system, params.camera_height_m, seed, warn=warn)

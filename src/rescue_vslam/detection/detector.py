@@ -110,13 +110,28 @@ def limit_inference_threads(model, threads: int) -> None:
             {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_NUM_THREADS": threads})
 
 
+def mission_detector(model_path: Optional[str], min_conf: float, classes: Optional[Sequence[int]],
+                     model_sha256: Optional[str] = None) -> "Detector":
+    """The detector as the mission runs it beside SLAM in one process: one core left to
+    tracking (:func:`beside_slam_threads`) and the input fitted to the frame (a quarter less
+    work at 640x480: docs/experiments.md, "The detector's square export given the frame's
+    aspect")."""
+    return Detector(model_path, min_conf, classes, model_sha256=model_sha256,
+                    threads=beside_slam_threads(), fit_input=True)
+
+
 class Detector:
     """YOLO detector keeping ``classes`` (COCO ids; person = 0) at ``min_conf`` or above.
-    With ``model_sha256``, a model whose SHA-256 differs is an InputError before it loads."""
+    With ``model_sha256``, a model whose SHA-256 differs is an InputError before it loads.
+    ``fit_input`` gives a static square OpenVINO export an input of each frame's aspect, as
+    Ultralytics does for ``.pt`` models: the mission's detector (:func:`mission_detector`).
+    Off, the export's square letterbox, as image and video mode and the ROS node have always
+    run it (their outputs on the paper's examples stay as they were)."""
 
     def __init__(self, model_path: Optional[str] = None, min_conf: float = 0.25,
                  classes: Optional[Sequence[int]] = (0,), imgsz: Optional[int] = None,
-                 model_sha256: Optional[str] = None, threads: Optional[int] = None):
+                 model_sha256: Optional[str] = None, threads: Optional[int] = None,
+                 fit_input: bool = False):
         self.model_path = check_model_path(model_path or default_model_path())
         # (imported here: `python -m rescue_vslam.detection.model_hash` then runs cleanly)
         from rescue_vslam.detection.model_hash import check_model_sha256
@@ -136,17 +151,76 @@ class Detector:
         self.threads = int(threads) if threads else None
         if self.threads:
             limit_inference_threads(self.model, self.threads)
+        self.fit_input = bool(fit_input)
+        self._input = None
+        self._rect = {}   # frame (rows, cols) -> (network input (rows, cols), compiled model)
+        self._square = None
+
+    def _fit_input(self, frame_shape) -> None:
+        """Give a static square OpenVINO export an input of the frame's aspect (its letterbox
+        padding is work for nothing: :mod:`rescue_vslam.detection.rect_input`). Compiled
+        once per frame size; any other model, a graph that cannot be reshaped, or an
+        ``imgsz`` of the caller's keeps Ultralytics' own input."""
+        backend = getattr(getattr(self.model, "predictor", None), "model", None)
+        if self.imgsz or not self.fit_input or not getattr(backend, "xml", False) \
+                or getattr(backend, "ov_model", None) is None:
+            return
+        if self._square is None:
+            shape = backend.ov_model.get_parameters()[0].get_partial_shape()
+            size = None if shape.is_dynamic or len(shape) != 4 else \
+                (int(shape[2].get_length()), int(shape[3].get_length()))
+            self._square = (size, backend.ov_compiled_model)
+        key = tuple(int(v) for v in frame_shape[:2])
+        if key not in self._rect:
+            self._rect[key] = self._compile_rect(backend, key)
+        rect = self._rect[key]
+        # (Ultralytics keeps the last call's imgsz: the square's size is passed as well)
+        self._input, backend.ov_compiled_model = rect or self._square
+
+    def _compile_rect(self, backend, frame_shape):
+        import openvino as ov
+        from rescue_vslam.detection.rect_input import rect_input_shape, reshape_square_yolo
+        shape = backend.ov_model.get_parameters()[0].get_partial_shape()
+        if shape.is_dynamic or len(shape) != 4:
+            return None
+        size = int(shape[3].get_length())
+        stride = int(max(getattr(backend, "stride", 32) or 32, 32))
+        rows, cols = rect_input_shape(frame_shape[0], frame_shape[1], size, stride)
+        if (rows, cols) == (int(shape[2].get_length()), size):
+            return None
+        xml = self.model_path
+        if os.path.isdir(xml):
+            xml = next((os.path.join(xml, n) for n in sorted(os.listdir(xml))
+                        if n.endswith(".xml")), None)
+        if not xml:
+            return None
+        core = ov.Core()
+        try:
+            model = core.read_model(xml)
+            if model.get_parameters()[0].get_layout().empty:
+                model.get_parameters()[0].set_layout(ov.Layout("NCHW"))
+            reshape_square_yolo(model, rows, cols)
+            config = {"PERFORMANCE_HINT": "LATENCY"}
+            if self.threads:
+                config["INFERENCE_NUM_THREADS"] = self.threads
+            compiled = core.compile_model(model, "CPU" if self.threads else "AUTO", config)
+        except (ValueError, RuntimeError):
+            return None      # the square letterbox, as Ultralytics does it
+        return (rows, cols), compiled
 
     def predict_kwargs(self) -> dict:
         kwargs = dict(conf=self.min_conf, classes=self.classes, batch=1, verbose=False)
         if self.imgsz:
             kwargs["imgsz"] = self.imgsz
+        elif getattr(self, "_input", None):
+            kwargs["imgsz"] = self._input
         return kwargs
 
     def detect(self, frame_bgr: np.ndarray) -> List[Detection]:
         """Detections in one BGR frame, most confident first."""
         # (``self.model.names`` is not read before the first predict: for exported models that
         # would set the backend up with Ultralytics' default batch of 16.)
+        self._fit_input(frame_bgr.shape)
         result = self.model.predict(frame_bgr, **self.predict_kwargs())[0]
         boxes = result.boxes
         if boxes is None or len(boxes) == 0:
