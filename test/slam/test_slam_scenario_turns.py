@@ -76,3 +76,43 @@ def test_the_cruising_speed_is_per_second_so_dropped_frames_do_not_change_it():
     assert _cruise_speed(every) == pytest.approx(0.7)
     assert _cruise_speed(uneven) == pytest.approx(0.7)
     assert _cruise_speed(every[:1]) == 0.0
+
+
+def _sim3_scale(A, B):
+    """s of the similarity taking points A onto B (Umeyama)."""
+    a, b = A - A.mean(0), B - B.mean(0)
+    return np.linalg.svd(b.T @ a / len(A), compute_uv=False).sum() / (a ** 2).sum(1).mean()
+
+
+def test_a_join_without_floor_points_is_scaled_by_the_floor_seen_moving(turn_scenario):
+    """After the turn the new map has no floor points the plane fit accepts, so the join's
+    scale came from the cruising speed (here 0.80 of the true ratio: the robot walks faster
+    after the turn). The keyframes' pictures show the floor moving under both maps: their
+    ratio is the true one within 10 %, and nearer it than the speed's."""
+    from rescue_vslam.scenario import load
+    from rescue_vslam.slam.system import _cruise_speed
+    sc = load(turn_scenario)
+    system = _run(turn_scenario, camera_height_m=sc.info.camera_height_m,
+                  keep_system=True)["system"]
+    assert system.new_maps and len(system.segments) == 1
+    assert all(kf.thumb is not None for kf in system.map.good_keyframes())
+    assert system._seen_floor(system.segments[0]["floor_views"][1]) is not None
+    assert system._seen_floor(system._floor_views(first=True)) is not None
+    truth = np.loadtxt(os.path.join(turn_scenario, "poses.txt")).reshape(-1, 3, 4)
+    scales = []
+    for part in (system.segments[0]["keyframes"], system._local_keyframes()):
+        centres = np.array([T[:3, 3] for _, _, T in part])
+        scales.append(_sim3_scale(centres, truth[[i for i, _, _ in part]][:, :, 3]))
+    true_ratio = scales[1] / scales[0]
+    frames = system._map_frames()
+    chained = frames[1][0] / frames[0][0]
+    speed = _cruise_speed(system.segments[0]["trajectory"]) / \
+        _cruise_speed(system._local_trajectory())
+    assert abs(chained / true_ratio - 1) < 0.10, (chained, true_ratio)
+    assert abs(chained / true_ratio - 1) < abs(speed / true_ratio - 1)
+
+
+def test_no_pictures_kept_without_a_camera_height(turn_scenario):
+    system = _run(turn_scenario, new_map_when_lost=True, keep_system=True)["system"]
+    assert all(kf.thumb is None for kf in system.map.good_keyframes())
+    assert all(seg["floor_views"] == [None, None] for seg in system.segments)

@@ -41,6 +41,7 @@ class Frame:
         self.size = size
         self.T_cw = None  # type: Optional[np.ndarray]
         self.point_ids = np.full(len(uv), -1, dtype=np.int64)
+        self.thumb = None  # type: Optional[np.ndarray]  # half-size grey image (floor views)
         self._tree = None
 
     def __len__(self) -> int:

@@ -29,6 +29,7 @@ class KeyFrame:
         self.bow = {}  # type: Dict[int, float]
         self.words = None  # type: Optional[np.ndarray]
         self.loop_edges = set()  # type: set
+        self.thumb = frame.thumb  # the picture, kept where the floor may be measured from it
 
     @property
     def sigma(self) -> np.ndarray:
@@ -52,6 +53,7 @@ class KeyFrame:
         self.point_ids = np.zeros(0, dtype=self.point_ids.dtype)
         self.bow = {}
         self.words = None
+        self.thumb = None
 
 
 class KeyFrameView:

@@ -117,6 +117,8 @@ class SlamSystem:
         self.map = Map(scale_factor=p.orb_scale_factor, n_levels=p.orb_levels)
         self.map.next_kf_id = first_id
         self._frames_cache = None  # type: Optional[tuple]
+        self._pair_floors = {}  # type: dict  # (keyframe id, keyframe id) -> floor depth
+        self._thumb_K = None  # type: Optional[np.ndarray]
         self.database = KeyframeDatabase(self.vocabulary)
         self.initialiser = Initialiser(camera, p)
         self.tracker = Tracker(camera, self.map, p, self.timers)
@@ -190,7 +192,20 @@ class SlamSystem:
         self._n_extracted += 1
         exclude = people if self.p.mask_people else None
         with self.timers.time("features"):
-            return self.extractor.extract(image, self.camera, index, timestamp, exclude)
+            frame = self.extractor.extract(image, self.camera, index, timestamp, exclude)
+            if self._floor_views_wanted():
+                from rescue_vslam.survivors.floor_views import thumbnail, thumbnail_K
+                frame.thumb = thumbnail(image)
+                if self._thumb_K is None:
+                    self._thumb_K = thumbnail_K(self.camera.K, frame.size)
+            return frame
+
+    def _floor_views_wanted(self) -> bool:
+        """Keyframes keep a half-size picture where new maps are chained by the floor: a map
+        without floor points may still show its floor moving (survivors/floor_views.py).
+        Not for a distorted camera (the homography is the pinhole camera's)."""
+        return bool(self.p.camera_height_m) and self._new_maps_wanted() \
+            and not self.camera.has_distortion
 
     def process_frame(self, frame: Frame) -> Optional[np.ndarray]:
         """Track one frame from :meth:`extract`; the camera-to-world pose (4x4) or None."""
@@ -421,7 +436,10 @@ class SlamSystem:
 
         points = self.map.alive_positions().copy()
         kf_poses = self._local_keyframe_poses()
+        # the pictures by the join, measured only if a join lacks floor points (cached a pair)
+        views = [self._floor_views(first=True), self._floor_views(first=False)]
         self.segments.append({
+            "floor_views": views,
             "trajectory": self._local_trajectory(), "keyframes": self._local_keyframes(),
             "points": points, "loops": len(self.map.loops), "keyframe_poses": kf_poses,
             "floor": _floor_near_join(points, [kf_poses[k] for k in sorted(kf_poses)], self.p,
@@ -632,10 +650,20 @@ class SlamSystem:
             s0, R0, t0 = out[-1]
             A = self.segments[k - 1]["anchor"]
             R = R0 @ A[:3, :3]
+            # the floor seen moving in the pictures: the closing map's last keyframes, the
+            # next map's first ones (computed once a pair; None where too few pairs show it)
+            seen = (None, None)
+            if floors[k] is None or floors[k - 1] is None:
+                seen = (self._seen_floor(self.segments[k - 1]["floor_views"][1]),
+                        self._seen_floor(self.segments[k]["floor_views"][0]
+                                         if k < len(self.segments)
+                                         else self._floor_views(first=True)))
             if floors[k] is not None and floors[k - 1] is not None:
                 # (making the two floors parallel as well was tried and made the join's
                 # rotation worse: docs/experiments.md, 2026-12-16)
                 ratio = floors[k - 1][0] / floors[k][0]
+            elif seen[0] is not None and seen[1] is not None:
+                ratio = seen[0] / seen[1]
             elif speeds[k] > 0 and speeds[k - 1] > 0:
                 ratio = speeds[k - 1] / speeds[k]
             else:
@@ -643,6 +671,30 @@ class SlamSystem:
             out.append((s0 * ratio, R, s0 * (R0 @ A[:3, 3]) + t0))
         self._frames_cache = (key, out)
         return out
+
+    def _floor_views(self, first: bool) -> Optional[tuple]:
+        """This map's first (or last) ``JOIN_KEYFRAMES`` keyframes' pictures and poses, for
+        :meth:`_seen_floor`: ((frame index, picture, T_cw) ..., keyframe ids); None without
+        pictures."""
+        if not self._floor_views_wanted():
+            return None
+        with self.map.lock:
+            kfs = sorted(self.map.good_keyframes(), key=lambda k: k.frame_index)
+            kfs = kfs[:JOIN_KEYFRAMES] if first else kfs[-JOIN_KEYFRAMES:]
+            views = [(k.frame_index, k.thumb, k.T_cw.copy()) for k in kfs]
+        if sum(1 for v in views if v[1] is not None) < 2:
+            return None
+        return views, [k.id for k in kfs]
+
+    def _seen_floor(self, views: Optional[tuple]) -> Optional[float]:
+        """The floor's depth under ``views`` (from :meth:`_floor_views`) in their map's units,
+        from how it moves between the pictures (survivors/floor_views.py); None where too few
+        pairs show it."""
+        if views is None or self._thumb_K is None:
+            return None
+        from rescue_vslam.survivors.floor_views import views_floor_depth
+        with self.timers.time("floor_views"):
+            return views_floor_depth(views[0], self._thumb_K, self._pair_floors, views[1])
 
     def _in_first_map(self, T_wc: np.ndarray, k: Optional[int] = None) -> np.ndarray:
         """A camera-to-world pose of map ``k`` (default: the current one) in the first map's

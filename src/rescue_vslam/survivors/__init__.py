@@ -1,8 +1,10 @@
 """Survivors on the map, in metres (docs/interfaces.md §6), ROS-free: the ground plane from the SLAM map
 points and the metric scale it gives (:mod:`.ground`), the map seen in metres (:mod:`.metric`), a person's foot point in the world
 (:mod:`.placement`), sightings associated into survivors across frames and loop closures
-(:mod:`.tracker`), and ``survivors.csv`` (:mod:`.csvfile`). numpy and scipy only (OpenCV only
-to undistort pixels when distortion coefficients are given)."""
+(:mod:`.tracker`), ``survivors.csv`` (:mod:`.csvfile`), and the floor's depth from how it
+moves between two pictures (:mod:`.floor_views`, for maps without floor points). numpy and
+scipy; OpenCV to undistort pixels when distortion coefficients are given and to warp the
+floor views."""
 
 from rescue_vslam.survivors.csvfile import (SURVIVORS_HEADER, read_survivors_csv,
                                             survivors_csv_text, write_survivors_csv)
