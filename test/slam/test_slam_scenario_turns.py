@@ -92,8 +92,8 @@ def test_a_join_without_floor_points_is_scaled_by_the_floor_seen_moving(turn_sce
     from rescue_vslam.scenario import load
     from rescue_vslam.slam.system import _cruise_speed
     sc = load(turn_scenario)
-    system = _run(turn_scenario, camera_height_m=sc.info.camera_height_m,
-                  keep_system=True)["system"]
+    summary = _run(turn_scenario, camera_height_m=sc.info.camera_height_m, keep_system=True)
+    system = summary["system"]
     assert system.new_maps and len(system.segments) == 1
     assert all(kf.thumb is not None for kf in system.map.good_keyframes())
     assert system._seen_floor(system.segments[0]["floor_views"][1]) is not None
@@ -110,6 +110,15 @@ def test_a_join_without_floor_points_is_scaled_by_the_floor_seen_moving(turn_sce
         _cruise_speed(system._local_trajectory())
     assert abs(chained / true_ratio - 1) < 0.10, (chained, true_ratio)
     assert abs(chained / true_ratio - 1) < abs(speed / true_ratio - 1)
+    # no floor of map points in the whole chained map either: its metric scale is the
+    # floor seen moving too (before: outputs in map units, with a warning)
+    from rescue_vslam.survivors.metric import _whole_map_scale, _windowed_scale
+    poses = [T for _, _, T in system.keyframe_trajectory()]
+    points = system.map_points()
+    height = sc.info.camera_height_m
+    assert _whole_map_scale(points, poses, height) is None
+    assert _windowed_scale(points, poses, height) is None
+    assert summary["metric"] and abs(summary["scale_error"]) < 0.10, summary["scale_error"]
 
 
 def test_no_pictures_kept_without_a_camera_height(turn_scenario):

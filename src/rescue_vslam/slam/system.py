@@ -686,6 +686,25 @@ class SlamSystem:
             return None
         return views, [k.id for k in kfs]
 
+    def seen_floor_depth(self) -> Optional[float]:
+        """The floor's depth under the cameras in the first map's units, from how it moves in
+        the keyframes' pictures (:meth:`_seen_floor`): each map's first and last keyframes by
+        its joins, scaled into the first map's frame, the median over the maps that show it;
+        None where none does (or no pictures are kept). For a whole map without floor points
+        (its metric scale then rests on this)."""
+        if not self._floor_views_wanted():
+            return None
+        frames = self._map_frames()
+        found = []
+        parts = [seg["floor_views"] for seg in self.segments] + \
+            [[self._floor_views(first=True), self._floor_views(first=False)]]
+        for k, (first, last) in enumerate(parts):
+            depths = [d for d in (self._seen_floor(first), self._seen_floor(last))
+                      if d is not None]
+            if depths:
+                found.append(frames[k][0] * float(np.median(depths)))
+        return float(np.median(found)) if found else None
+
     def _seen_floor(self, views: Optional[tuple]) -> Optional[float]:
         """The floor's depth under ``views`` (from :meth:`_floor_views`) in their map's units,
         from how it moves between the pictures (survivors/floor_views.py); None where too few

@@ -86,7 +86,8 @@ class MetricView:
 
     def final_scale(self) -> Tuple[float, bool]:
         """The scale of the whole final map (the one the output files are written in), and
-        whether it is metric (a ground plane was found, at the end or during the run)."""
+        whether it is metric (a ground plane was found, at the end or during the run; else
+        the floor seen moving in the keyframes' pictures, where the system keeps them)."""
         camera_height_m = self.camera_height_m
         if not camera_height_m:
             return 1.0, False
@@ -100,6 +101,11 @@ class MetricView:
                 scale = _windowed_scale(points, poses, camera_height_m)
             if scale is not None:
                 return scale, True
+        # no floor of map points anywhere: the floor seen moving in the keyframes' pictures
+        seen = getattr(self.system, "seen_floor_depth", None)
+        depth = seen() if seen is not None else None
+        if depth is not None and depth > 0:
+            return camera_height_m / depth, True
         self._warn("no ground plane in the final map: %s" % (
             "outputs keep the scale kept during the run" if during
             else "outputs are in map units, not metres"))
