@@ -198,7 +198,8 @@ def bench_detector(frames, sources=()):
             t_ours.append(seconds)
             n_ours += len(found)
         return {"frames": len(clip), "frame_size": "%dx%d" % (clip[0].shape[1], clip[0].shape[0]),
-                "network_input": "%dx%d" % tuple(reversed(ours._input)) if ours._input else "square",
+                "network_input": "%dx%d" % tuple(reversed(ours.network_input))
+                                 if ours.network_input else "square",
                 "ours_ms_median": median_ms(t_ours), "plain_predict_ms_median": median_ms(t_plain),
                 "square_ms_median": median_ms(t_square),
                 "ours_over_plain": statistics.median(t_ours) / statistics.median(t_plain),

@@ -117,7 +117,7 @@ def test_the_frames_aspect_finds_the_squares_people(fitted_detector, detector, a
     if not os.path.isdir(detector.model_path):
         pytest.skip("not an OpenVINO export: Ultralytics pads to the stride itself")
     # (the default, image and video mode's and the ROS node's, keeps the square)
-    assert fitted_detector._input == network_input and detector._input is None
+    assert fitted_detector.network_input == network_input and detector.network_input is None
     assert len(fitted) == len(square) >= 2
     for person in square:
         best = max(fitted, key=lambda d: _iou(d, person))
@@ -131,7 +131,7 @@ def test_each_frame_size_gets_its_own_input(fitted_detector):
     for (h, w), expected in (((480, 640), (480, 640)), ((370, 1226), (224, 640)),
                              ((640, 640), (640, 640)), ((480, 640), (480, 640))):
         assert fitted_detector.detect(np.zeros((h, w, 3), np.uint8)) == []
-        assert fitted_detector._input == expected
+        assert fitted_detector.network_input == expected
 
 
 def test_the_missions_detector_is_fitted_and_leaves_a_core(detector):

@@ -7,7 +7,7 @@ before Ultralytics is asked too (:mod:`rescue_vslam.detection.model_hash`): a mo
 """
 
 import os
-from typing import Dict, List, NamedTuple, Optional, Sequence
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -139,6 +139,8 @@ class Detector:
         self.min_conf = float(min_conf)
         self.classes = None if classes is None else [int(c) for c in classes]
         self.imgsz = imgsz
+        self.fit_input = bool(fit_input)
+        self._input = None      # the network input fit_input chose (see network_input)
         try:
             from ultralytics import YOLO
             self.model = YOLO(self.model_path, task="detect")
@@ -151,10 +153,14 @@ class Detector:
         self.threads = int(threads) if threads else None
         if self.threads:
             limit_inference_threads(self.model, self.threads)
-        self.fit_input = bool(fit_input)
-        self._input = None
         self._rect = {}   # frame (rows, cols) -> (network input (rows, cols), compiled model)
         self._square = None
+
+    @property
+    def network_input(self) -> Optional[Tuple[int, int]]:
+        """(rows, cols) the network was last given with ``fit_input`` on an OpenVINO export
+        (the frame's aspect, or the export's square); None otherwise."""
+        return self._input
 
     def _fit_input(self, frame_shape) -> None:
         """Give a static square OpenVINO export an input of the frame's aspect (its letterbox
@@ -172,38 +178,29 @@ class Detector:
             self._square = (size, backend.ov_compiled_model)
         key = tuple(int(v) for v in frame_shape[:2])
         if key not in self._rect:
-            self._rect[key] = self._compile_rect(backend, key)
-        rect = self._rect[key]
+            self._rect[key] = self._compile_rect(backend, key, self._square[0])
         # (Ultralytics keeps the last call's imgsz: the square's size is passed as well)
-        self._input, backend.ov_compiled_model = rect or self._square
+        self._input, backend.ov_compiled_model = self._rect[key] or self._square
 
-    def _compile_rect(self, backend, frame_shape):
+    def _compile_rect(self, backend, frame_shape, square):
+        """(network input, compiled model) for frames of ``frame_shape``, from a copy of the
+        backend's model reshaped; None where the square (``square`` = its (rows, cols), None
+        for a dynamic model) is that input already or the graph cannot be reshaped."""
+        if square is None or square[0] != square[1]:
+            return None
         import openvino as ov
         from rescue_vslam.detection.rect_input import rect_input_shape, reshape_square_yolo
-        shape = backend.ov_model.get_parameters()[0].get_partial_shape()
-        if shape.is_dynamic or len(shape) != 4:
-            return None
-        size = int(shape[3].get_length())
         stride = int(max(getattr(backend, "stride", 32) or 32, 32))
-        rows, cols = rect_input_shape(frame_shape[0], frame_shape[1], size, stride)
-        if (rows, cols) == (int(shape[2].get_length()), size):
+        rows, cols = rect_input_shape(frame_shape[0], frame_shape[1], square[1], stride)
+        if (rows, cols) == square:
             return None
-        xml = self.model_path
-        if os.path.isdir(xml):
-            xml = next((os.path.join(xml, n) for n in sorted(os.listdir(xml))
-                        if n.endswith(".xml")), None)
-        if not xml:
-            return None
-        core = ov.Core()
+        config = {"PERFORMANCE_HINT": "LATENCY"}
+        if self.threads:
+            config["INFERENCE_NUM_THREADS"] = self.threads
         try:
-            model = core.read_model(xml)
-            if model.get_parameters()[0].get_layout().empty:
-                model.get_parameters()[0].set_layout(ov.Layout("NCHW"))
+            model = backend.ov_model.clone()      # the backend's own stays square
             reshape_square_yolo(model, rows, cols)
-            config = {"PERFORMANCE_HINT": "LATENCY"}
-            if self.threads:
-                config["INFERENCE_NUM_THREADS"] = self.threads
-            compiled = core.compile_model(model, "CPU" if self.threads else "AUTO", config)
+            compiled = ov.Core().compile_model(model, "CPU" if self.threads else "AUTO", config)
         except (ValueError, RuntimeError):
             return None      # the square letterbox, as Ultralytics does it
         return (rows, cols), compiled
@@ -212,7 +209,7 @@ class Detector:
         kwargs = dict(conf=self.min_conf, classes=self.classes, batch=1, verbose=False)
         if self.imgsz:
             kwargs["imgsz"] = self.imgsz
-        elif getattr(self, "_input", None):
+        elif self._input:
             kwargs["imgsz"] = self._input
         return kwargs
 
