@@ -12,6 +12,11 @@ from rescue_vslam.slam.camera import PinholeCamera
 _POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.uint8)
 
 
+def grey(image: np.ndarray) -> np.ndarray:
+    """A BGR image in grey (a grey one as it is)."""
+    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
 def hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise Hamming distance between two (N, 32) uint8 descriptor arrays."""
     return _POPCOUNT[np.bitwise_xor(a, b)].sum(axis=1, dtype=np.int32)
@@ -139,7 +144,7 @@ class OrbExtractor:
         """The frame's keypoints and descriptors. ``exclude_boxes`` (N x 4: x1, y1, x2, y2 in
         image pixels) are regions whose keypoints are dropped before the grid picks the
         frame's budget (people, who move: ``mask_people``)."""
-        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        gray = grey(image)
         # one pass (detectAndCompute: one pyramid), then the grid picks among the candidates
         kps, desc = self.orb.detectAndCompute(gray, None)
         size = (gray.shape[1], gray.shape[0])

@@ -21,7 +21,7 @@ import numpy as np
 from rescue_vslam.slam.background_ba import BackgroundBa, BaWorker
 from rescue_vslam.slam.bundle_adjustment import local_ba_problem, optimise_pose
 from rescue_vslam.slam.camera import PinholeCamera
-from rescue_vslam.slam.features import Frame, OrbExtractor
+from rescue_vslam.slam.features import Frame, OrbExtractor, grey
 from rescue_vslam.slam.geometry import (camera_centre, inv_T, make_T, motion_per_frame,
                                         rotation_angle_deg)
 from rescue_vslam.slam.initialisation import Initialiser
@@ -192,12 +192,14 @@ class SlamSystem:
         self._n_extracted += 1
         exclude = people if self.p.mask_people else None
         with self.timers.time("features"):
+            if not self._floor_views_wanted():
+                return self.extractor.extract(image, self.camera, index, timestamp, exclude)
+            from rescue_vslam.survivors.floor_views import thumbnail, thumbnail_K
+            image = grey(image)    # once, for the features and the picture
             frame = self.extractor.extract(image, self.camera, index, timestamp, exclude)
-            if self._floor_views_wanted():
-                from rescue_vslam.survivors.floor_views import thumbnail, thumbnail_K
-                frame.thumb = thumbnail(image)
-                if self._thumb_K is None:
-                    self._thumb_K = thumbnail_K(self.camera.K, frame.size)
+            frame.thumb = thumbnail(image)
+            if self._thumb_K is None:
+                self._thumb_K = thumbnail_K(self.camera.K, frame.size)
             return frame
 
     def _floor_views_wanted(self) -> bool:

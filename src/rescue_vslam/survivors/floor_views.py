@@ -22,6 +22,8 @@ from typing import List, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
+from rescue_vslam.slam.features import grey
+
 # the image's lowest rows and middle columns, as fractions of its size; tiles (rows, columns)
 PATCH_ROWS = (0.70, 0.98)
 PATCH_COLS = (0.10, 0.90)
@@ -143,7 +145,7 @@ def views_floor_depth(views: Sequence[Tuple[int, np.ndarray, np.ndarray]], K: np
 
 def thumbnail(image: np.ndarray) -> np.ndarray:
     """The half-size grey copy a keyframe keeps for :func:`views_floor_depth`."""
-    gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    gray = grey(image)
     return cv2.resize(gray, (gray.shape[1] // 2, gray.shape[0] // 2), interpolation=cv2.INTER_AREA)
 
 
